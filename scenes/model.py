@@ -1,0 +1,141 @@
+"""The robot cell as data: robot, obstacles, cameras, haptic device and task waypoints.
+
+These types are the contract between ``scenes`` (which builds them from YAML or the
+built-ins), ``planner``, ``guidance``, ``sim`` and ``viz``. All poses are ``pin.SE3`` in
+the world frame ``w``; all lengths are metres.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal, Optional
+
+import numpy as np
+import pinocchio as pin
+
+from teleresync.mapping.camera import Camera
+
+ObstacleKind = Literal["box", "cylinder", "sphere", "mesh"]
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A static obstacle of the cell.
+
+    Attributes:
+        name: unique name.
+        kind: "box" | "cylinder" | "sphere" | "mesh".
+        size: box: (3,) full extents [m]; cylinder: (radius, length) [m], axis z;
+            sphere: (radius,) [m]; mesh: (3,) scale factors applied to the mesh file.
+        T_w_obj: pose of the obstacle frame (its centre for primitives) in the world.
+        mesh_path: mesh file (anything trimesh loads), for kind "mesh".
+        rgba: display colour, 4 floats in [0, 1].
+    """
+
+    name: str
+    kind: ObstacleKind
+    size: np.ndarray
+    T_w_obj: pin.SE3
+    mesh_path: Optional[Path] = None
+    rgba: tuple[float, float, float, float] = (0.6, 0.6, 0.6, 1.0)
+
+
+@dataclass(frozen=True)
+class DeviceSpec:
+    """A haptic device: its translational workspace and force limits.
+
+    Attributes:
+        name: preset or user name.
+        box_lo, box_hi: (3,) corners of the axis-aligned workspace box in ``h`` [m].
+        max_force: maximum continuous force the device can exert [N] (hard bound).
+        stiffness: guidance spring stiffness [N/m].
+        damping: guidance damping on the hand velocity [N·s/m].
+        source: where the figures come from (data sheet).
+    """
+
+    name: str
+    box_lo: np.ndarray
+    box_hi: np.ndarray
+    max_force: float
+    stiffness: float
+    damping: float
+    source: str = ""
+
+    @property
+    def centre(self) -> np.ndarray:
+        """(3,) centre of the workspace box in ``h`` [m]."""
+        return 0.5 * (np.asarray(self.box_lo) + np.asarray(self.box_hi))
+
+    @property
+    def extent(self) -> np.ndarray:
+        """(3,) side lengths of the workspace box [m]."""
+        return np.asarray(self.box_hi) - np.asarray(self.box_lo)
+
+
+@dataclass(frozen=True)
+class Waypoint:
+    """A task waypoint: a joint configuration ``q`` (nq,) [rad] or a TCP pose solved by IK."""
+
+    name: str
+    q: Optional[np.ndarray] = None
+    T_w_tcp: Optional[pin.SE3] = None
+
+
+@dataclass
+class Robot:
+    """A Pinocchio robot placed in the cell.
+
+    Attributes:
+        name: example-robot-data name or URDF path (as given in the scene).
+        model, collision_model, visual_model: Pinocchio models; the base pose is already
+            applied, so forward kinematics is in the world frame. ``collision_model``
+            carries the self-collision pairs (from the SRDF or the sampled ACM).
+        tcp_frame: name of the TCP frame; ``tcp_frame_id`` its index in ``model``.
+        q_lo, q_hi: (nq,) joint limits [rad or m].
+        q_home: (nq,) a collision-free rest configuration.
+        urdf_path, srdf_path: files the robot came from.
+    """
+
+    name: str
+    model: pin.Model
+    collision_model: pin.GeometryModel
+    visual_model: pin.GeometryModel
+    tcp_frame: str
+    tcp_frame_id: int
+    q_lo: np.ndarray
+    q_hi: np.ndarray
+    q_home: np.ndarray
+    urdf_path: Path
+    srdf_path: Optional[Path] = None
+    package_dirs: tuple[Path, ...] = ()
+
+
+@dataclass
+class Scene:
+    """A complete teleoperation cell.
+
+    Attributes:
+        name: scene name.
+        robot: the robot.
+        obstacles: static obstacles.
+        cameras: cameras by name (insertion order is the file order).
+        active_camera: name of the camera active at start.
+        device: the haptic device.
+        waypoints: the task, in order (at least two).
+        translation_scale: S_t of Eq. 2 at start [-].
+        rotation_scale: S_r of Eq. 2 at start [-].
+        source: the built-in name or the YAML path it came from.
+    """
+
+    name: str
+    robot: Robot
+    obstacles: tuple[Obstacle, ...]
+    cameras: dict[str, Camera]
+    active_camera: str
+    device: DeviceSpec
+    waypoints: tuple[Waypoint, ...]
+    translation_scale: float = 1.0
+    rotation_scale: float = 1.0
+    source: str = ""
+    extra: dict = field(default_factory=dict)
