@@ -9,6 +9,8 @@ import pinocchio as pin
 
 from teleresync.errors import InputError, UnknownNameError
 
+__all__ = ["InputError", "finite_array", "point", "points", "rotation", "se3", "positive", "one_of", "box"]
+
 ROTATION_TOL = 1e-6
 
 
