@@ -1,0 +1,126 @@
+"""The guiding force fields (Eq. 5, Fig. 7): a saturated spring to HIP_new and the path-following field.
+
+These are pure functions of one sample. They never raise on a bad *sample* (NaN or infinite
+positions give exactly zero force, because the haptic loop must never crash and a numerical
+fault never becomes a force command); they raise ``InputError`` on bad *parameters* (negative
+or non-finite gains) and wrong shapes, which are programming errors. The stateful
+:class:`teleresync.guidance.guide.Guide` adds damping, ramps, a rate limit and the device bound.
+"""
+
+from __future__ import annotations
+
+from typing import Union
+
+import numpy as np
+
+from teleresync import _checks
+from teleresync.errors import InputError
+from teleresync.guidance.prepared import PreparedPath
+
+
+def _vec3(value: object, field: str) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    if arr.shape != (3,):
+        raise InputError(f"{field}: expected shape (3,), got shape {arr.shape}")
+    return arr
+
+
+def saturate(f: np.ndarray, max_force: float) -> np.ndarray:
+    """Scale (3,) ``f`` [N] down to norm ``max_force`` [N] if above, keeping its direction."""
+    n = float(np.linalg.norm(f))
+    if n > max_force:
+        return f * (max_force / n) if n > 0 else np.zeros(3)
+    return f
+
+
+def guidance_force(p_h_hip: np.ndarray, p_h_target: np.ndarray, *, stiffness: float, max_force: float) -> np.ndarray:
+    """The spring that pulls the hand towards HIP_new (Eq. 5: along pos(T), T = T_h_hipcurr^-1 T_h_hipnew).
+
+    F = stiffness · (p_h_target − p_h_hip), saturated at ``max_force`` in norm with the direction kept.
+
+    Args:
+        p_h_hip: (3,) current HIP position in the device frame ``h`` [m].
+        p_h_target: (3,) HIP_new in ``h`` [m].
+        stiffness: spring stiffness [N/m], finite and >= 0.
+        max_force: saturation [N], finite and >= 0.
+    Returns:
+        (3,) force in ``h`` [N]: zero at the target, and exactly zero if any input coordinate is
+        NaN or infinite (a faulty sample is never turned into a force).
+    Raises:
+        InputError: negative or non-finite ``stiffness``/``max_force``, or a shape other than (3,).
+    """
+    k = _checks.positive(stiffness, "stiffness", allow_zero=True)
+    fmax = _checks.positive(max_force, "max_force", allow_zero=True)
+    p = _vec3(p_h_hip, "p_h_hip")
+    t = _vec3(p_h_target, "p_h_target")
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(t))):
+        return np.zeros(3)
+    return saturate(k * (t - p), fmax)
+
+
+def path_guidance_force(
+    p_w_tcp: np.ndarray,
+    path: Union[PreparedPath, np.ndarray],
+    R_w_vh: np.ndarray,
+    *,
+    stiffness: float,
+    tangent_force: float,
+    max_force: float,
+    translation_scale: float = 1.0,
+) -> np.ndarray:
+    """The authors' path-following field: attraction to the path plus a push along its tangent.
+
+    The attraction point is the closest point of the polyline on the two segments around the
+    nearest path point (lowest index on ties); the tangent is that segment's unit direction
+    (zero at the path's last point: the goal holds the hand). In the world,
+    ``F_w = stiffness · (p_w_near − p_w_tcp) / S_t + tangent_force · t_w``: the spring acts per
+    metre of *hand* displacement (the TCP error divided by S_t), so it feels the same at any scale.
+    The device frame ``h`` has the orientation of the avatar frame ``vh``, so the force is
+    returned in ``h`` as ``R_w_vh^T · F_w``, saturated at ``max_force``.
+
+    Args:
+        p_w_tcp: (3,) current TCP in the world [m].
+        path: a :class:`PreparedPath` (fast, recommended in the loop) or an (N, 3) world path [m].
+        R_w_vh: (3, 3) rotation of the current avatar workspace (the active camera's at sync).
+        stiffness: [N/m of hand displacement] >= 0; tangent_force: [N] >= 0; max_force: [N] >= 0.
+        translation_scale: S_t > 0 [-].
+    Returns:
+        (3,) force in ``h`` [N]; exactly zero if ``p_w_tcp`` is not finite.
+    """
+    k = _checks.positive(stiffness, "stiffness", allow_zero=True)
+    ft = _checks.positive(tangent_force, "tangent_force", allow_zero=True)
+    fmax = _checks.positive(max_force, "max_force", allow_zero=True)
+    s = _checks.positive(translation_scale, "translation_scale")
+    R = _checks.rotation(R_w_vh, "R_w_vh")
+    pp = path if isinstance(path, PreparedPath) else PreparedPath(path, np.eye(3))
+    p = _vec3(p_w_tcp, "p_w_tcp")
+    if not np.all(np.isfinite(p)):
+        return np.zeros(3)
+    near, tangent = nearest_on_path(pp, p)
+    f_w = k * (near - p) / s + ft * tangent
+    return saturate(R.T @ f_w, fmax)
+
+
+def nearest_on_path(pp: PreparedPath, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(closest polyline point (3,) [m], unit tangent (3,)) around the nearest vertex of ``pp``."""
+    pts = pp.path_w
+    i = pp._nearest(p)
+    best = (np.inf, pts[i], np.zeros(3))
+    for a in (i - 1, i):
+        if a < 0 or a + 1 >= pp.n:
+            continue
+        seg = pts[a + 1] - pts[a]
+        L2 = float(seg @ seg)
+        if L2 <= 0.0:
+            continue
+        u = min(1.0, max(0.0, float((p - pts[a]) @ seg) / L2))
+        c = pts[a] + u * seg
+        d = float((p - c) @ (p - c))
+        if d < best[0]:
+            best = (d, c, seg / np.sqrt(L2))
+    if i == pp.n - 1 and best[0] == np.inf:
+        return pts[i].copy(), np.zeros(3)
+    _, c, t = best
+    if i == pp.n - 1 and np.allclose(c, pts[i]):
+        return pts[i].copy(), np.zeros(3)  # at the goal: hold, no push beyond the end
+    return np.asarray(c, dtype=float), t

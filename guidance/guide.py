@@ -1,0 +1,185 @@
+"""The haptic guide: the guiding force fields made safe for a 1 kHz servo loop.
+
+:class:`Guide` wraps the pure fields of :mod:`force` the way a haptic engineer would:
+
+- **damping** on the hand velocity, ``-damping · v`` (given, or estimated from successive
+  samples by a finite difference through a first-order low-pass at ``velocity_cutoff`` Hz);
+- a **ramp-in** of the whole force over ``rise_time`` when the guide switches on (forces never
+  step; CHAI3D ramps its forces the same way), and a **fade-out** over ``fall_time`` when the
+  user re-couples ("the guiding force disappears as soon as teleoperation resumes");
+- a **rate limit**: the commanded force changes by at most ``max_step`` newtons per tick
+  (``period`` = 1 ms by default), whatever happens: switch-on/off, target jumps, faults;
+- a **hard bound**: ``|F| <= min(options.max_force, device_max_force)`` always.
+
+A NaN/infinite sample is a numerical fault: it never becomes a force. The force it would have
+produced is replaced by zero, so the commanded force decays to zero at the rate limit (at most
+``bound / max_step`` ticks, 100 ms with the defaults), the velocity estimate restarts, and
+the fault is counted (``faults``) and logged once per episode.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, replace
+from typing import Optional, Union
+
+import numpy as np
+
+from teleresync import _checks
+from teleresync.errors import InputError
+from teleresync.guidance.force import _vec3, nearest_on_path, saturate
+from teleresync.guidance.prepared import PreparedPath
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class GuideOptions:
+    """Gains and safety limits of the haptic guide."""
+
+    stiffness: float = 100.0  # spring stiffness [N/m of hand displacement]
+    damping: float = 2.0  # damping on the hand velocity [N·s/m]
+    max_force: float = 2.0  # guide saturation [N]; the device's max force also bounds it
+    tangent_force: float = 0.5  # path guidance: push along the path tangent [N]
+    rise_time: float = 0.25  # ramp-in time when the guide switches on [s]
+    fall_time: float = 0.1  # fade-out time when the user re-couples [s]
+    max_step: float = 0.02  # rate limit: max |ΔF| per tick [N] (20 N/s at 1 kHz)
+    period: float = 0.001  # servo tick [s]
+    velocity_cutoff: float = 50.0  # low-pass cutoff of the velocity estimate [Hz]
+
+    def __post_init__(self) -> None:
+        for name in ("stiffness", "damping", "max_force", "tangent_force"):
+            _checks.positive(getattr(self, name), f"GuideOptions.{name}", allow_zero=True)
+        for name in ("rise_time", "fall_time", "max_step", "period", "velocity_cutoff"):
+            _checks.positive(getattr(self, name), f"GuideOptions.{name}")
+
+
+class Guide:
+    """Stateful guiding force, one :meth:`update` per servo tick.
+
+    Args:
+        options: gains and limits.
+        device_max_force: the device preset's maximum force [N] (hard bound); ``None`` uses
+            ``options.max_force`` alone.
+
+    Typical use: on clutch press ``guide.engage(p_h_new)``; each tick
+    ``f_h = guide.update(p_h_hip)``; on re-coupling ``guide.release()`` (keep calling
+    ``update`` until ``guide.force`` is zero).
+    """
+
+    def __init__(self, options: GuideOptions = GuideOptions(), device_max_force: Optional[float] = None):
+        if not isinstance(options, GuideOptions):
+            raise InputError(f"options: expected GuideOptions, got {type(options).__name__}")
+        self.options = options
+        dev = math.inf if device_max_force is None else _checks.positive(device_max_force, "device_max_force", allow_zero=True)
+        #: Hard bound on the commanded force norm [N].
+        self.bound = min(options.max_force, dev)
+        self.on = False
+        self.mode: Optional[str] = None
+        self.gain = 0.0
+        self.force = np.zeros(3)
+        self.faults = 0
+        self._in_fault = False
+        self._target: Optional[np.ndarray] = None
+        self._path: Optional[PreparedPath] = None
+        self._R_vh_w: Optional[np.ndarray] = None
+        self._scale = 1.0
+        self._p_prev: Optional[np.ndarray] = None
+        self._v = np.zeros(3)
+        tau = 1.0 / (2.0 * math.pi * options.velocity_cutoff)
+        self._alpha = options.period / (options.period + tau)
+
+    @classmethod
+    def from_device(cls, device, **overrides) -> "Guide":
+        """A guide with a ``DeviceSpec``'s stiffness, damping and max force (the bound), plus overrides."""
+        opts = replace(GuideOptions(stiffness=device.stiffness, damping=device.damping, max_force=device.max_force), **overrides)
+        return cls(opts, device_max_force=device.max_force)
+
+    # -- switching
+    def engage(self, p_h_target: np.ndarray) -> None:
+        """Switch on the spring towards HIP_new, (3,) in ``h`` [m]; the force ramps in over ``rise_time``."""
+        self.set_target(p_h_target)
+        self.mode = "target"
+        self.on = True
+
+    def set_target(self, p_h_target: np.ndarray) -> None:
+        """Change HIP_new ((3,) in ``h`` [m], finite); the force follows at the rate limit."""
+        self._target = _checks.point(p_h_target, "p_h_target").copy()
+
+    def follow_path(self, path: Union[PreparedPath, np.ndarray], R_w_vh: np.ndarray, translation_scale: float) -> None:
+        """Switch on path guidance (attraction + tangent push) for the current sync ``R_w_vh``, S_t."""
+        self._path = path if isinstance(path, PreparedPath) else PreparedPath(path, np.eye(3))
+        self._R_vh_w = _checks.rotation(R_w_vh, "R_w_vh").T.copy()
+        self._scale = _checks.positive(translation_scale, "translation_scale")
+        self.mode = "path"
+        self.on = True
+
+    def release(self) -> None:
+        """The user re-couples: the force fades out over ``fall_time`` (and at the rate limit)."""
+        self.on = False
+
+    # -- the servo tick
+    def update(
+        self, p_h_hip: np.ndarray, *, v_h_hip: Optional[np.ndarray] = None, p_w_tcp: Optional[np.ndarray] = None
+    ) -> np.ndarray:
+        """One tick: the force to command, (3,) in ``h`` [N].
+
+        Args:
+            p_h_hip: (3,) HIP position in ``h`` [m] (may be NaN: a fault, see the module doc).
+            v_h_hip: optional (3,) HIP velocity in ``h`` [m/s]; estimated when omitted.
+            p_w_tcp: (3,) TCP in the world [m]; required in path mode.
+        Returns:
+            A copy of the commanded force: ``|F| <= bound`` and ``|F - F_prev| <= max_step``.
+        """
+        o = self.options
+        p = _vec3(p_h_hip, "p_h_hip")
+        v_in = None if v_h_hip is None else _vec3(v_h_hip, "v_h_hip")
+        tcp = None if p_w_tcp is None else _vec3(p_w_tcp, "p_w_tcp")
+        if self.on and self.mode == "path" and tcp is None:
+            raise InputError("p_w_tcp: required by Guide.update in path mode, got None")
+        if self.on:
+            self.gain = min(1.0, self.gain + o.period / o.rise_time)
+        else:
+            self.gain = max(0.0, self.gain - o.period / o.fall_time)
+
+        ok = bool(np.all(np.isfinite(p))) and (v_in is None or bool(np.all(np.isfinite(v_in))))
+        ok = ok and (tcp is None or bool(np.all(np.isfinite(tcp))))
+        if ok:
+            if self._in_fault:
+                log.info("guide: samples finite again after a fault")
+            self._in_fault = False
+            if v_in is not None:
+                v = v_in
+            else:
+                v_raw = np.zeros(3) if self._p_prev is None else (p - self._p_prev) / o.period
+                self._v = self._v + self._alpha * (v_raw - self._v)
+                v = self._v
+            self._p_prev = p.copy()
+            raw = np.zeros(3)
+            if self.gain > 0.0:
+                raw = self.gain * (self._field(p, tcp) - o.damping * v)
+                raw = saturate(raw, self.bound)
+        else:
+            self.faults += 1
+            if not self._in_fault:
+                log.warning("guide: non-finite sample (p_h_hip=%s, v_h_hip=%s); force decays to zero", p, v_in)
+            self._in_fault = True
+            self._p_prev = None
+            self._v = np.zeros(3)
+            raw = np.zeros(3)
+        delta = raw - self.force
+        dn = float(np.linalg.norm(delta))
+        if dn > o.max_step:
+            delta = delta * (o.max_step / dn)
+        self.force = saturate(self.force + delta, self.bound)
+        return self.force.copy()
+
+    def _field(self, p: np.ndarray, tcp: Optional[np.ndarray]) -> np.ndarray:
+        o = self.options
+        if self.mode == "target" and self._target is not None:
+            return o.stiffness * (self._target - p)
+        if self.mode == "path" and self._path is not None and tcp is not None:
+            near, tangent = nearest_on_path(self._path, tcp)
+            return self._R_vh_w @ (o.stiffness * (near - tcp) / self._scale + o.tangent_force * tangent)
+        return np.zeros(3)
