@@ -158,8 +158,8 @@ class Guide:
             self._p_prev = p.copy()
             raw = np.zeros(3)
             if self.gain > 0.0:
-                raw = self.gain * (self._field(p, tcp) - o.damping * v)
-                raw = saturate(raw, self.bound)
+                # saturate first, then the envelope: the ramp scales the force actually felt
+                raw = self.gain * saturate(self._field(p, tcp) - o.damping * v, self.bound)
         else:
             self.faults += 1
             if not self._in_fault:

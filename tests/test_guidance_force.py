@@ -1,0 +1,204 @@
+"""The guiding force fields and the stateful haptic guide: bounds, rate limit, ramps, faults, frames."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from teleresync.errors import InputError
+from teleresync.guidance import Guide, GuideOptions, PreparedPath, guidance_force, path_guidance_force
+
+vec = st.lists(st.floats(-0.5, 0.5, allow_nan=False), min_size=3, max_size=3).map(np.array)
+
+
+@settings(max_examples=300, deadline=None)
+@given(vec, vec, st.floats(0, 2000), st.floats(0, 10))
+def test_spring_saturation_keeps_direction(p, t, k, fmax):
+    f = guidance_force(p, t, stiffness=k, max_force=fmax)
+    spring = k * (t - p)
+    assert np.linalg.norm(f) <= fmax * (1 + 1e-12) + 1e-15
+    if np.linalg.norm(spring) <= fmax:
+        np.testing.assert_allclose(f, spring, atol=1e-12)
+    else:
+        np.testing.assert_allclose(np.linalg.norm(f), fmax, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(f * np.linalg.norm(spring), spring * fmax, atol=1e-9)
+    np.testing.assert_array_equal(guidance_force(t, t, stiffness=k, max_force=fmax), np.zeros(3))
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_nan_sample_gives_zero_force(bad):
+    p = np.array([0.0, bad, 0.0])
+    np.testing.assert_array_equal(guidance_force(p, np.ones(3), stiffness=100, max_force=3), np.zeros(3))
+    np.testing.assert_array_equal(guidance_force(np.ones(3), p, stiffness=100, max_force=3), np.zeros(3))
+
+
+@pytest.mark.parametrize("kw", [dict(stiffness=-1.0), dict(stiffness=np.nan), dict(max_force=-0.1), dict(max_force=np.inf)])
+def test_bad_parameters_raise(kw):
+    args = dict(stiffness=100.0, max_force=3.0) | kw
+    field = next(iter(kw))
+    with pytest.raises(ValueError, match=field):
+        guidance_force(np.zeros(3), np.ones(3), **args)
+    with pytest.raises(InputError, match="shape"):
+        guidance_force(np.zeros(2), np.ones(3), stiffness=1.0, max_force=1.0)
+
+
+@pytest.mark.parametrize("name", ["stiffness", "rise_time", "max_step", "period", "velocity_cutoff"])
+def test_options_validate(name):
+    with pytest.raises(InputError, match=f"GuideOptions.{name}"):
+        GuideOptions(**{name: -1.0})
+
+
+event = st.one_of(
+    st.tuples(st.just("engage"), vec),
+    st.tuples(st.just("target"), vec),
+    st.tuples(st.just("release"), st.none()),
+    st.tuples(st.just("nan"), st.integers(1, 30)),
+    st.tuples(st.just("move"), vec, st.integers(1, 60), st.booleans()),
+)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(event, min_size=1, max_size=25),
+    st.floats(0, 5000),
+    st.floats(0, 50),
+    st.floats(0.1, 20),
+    st.floats(0.001, 0.5),
+    st.floats(0.001, 1.0),
+    st.floats(0.1, 5.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_guide_never_exceeds_bound_nor_steps(events, k, b, fmax, max_step, rise, device_max, seed):
+    """Whatever the parameters and events, |F| <= device bound and |ΔF| <= max_step every tick."""
+    rng = np.random.default_rng(seed)
+    opts = GuideOptions(stiffness=k, damping=b, max_force=fmax, max_step=max_step, rise_time=rise, fall_time=rise / 2)
+    g = Guide(opts, device_max_force=device_max)
+    bound = min(fmax, device_max)
+    prev = np.zeros(3)
+    p = np.zeros(3)
+
+    def tick(sample, v=None):
+        nonlocal prev
+        f = g.update(sample, v_h_hip=v)
+        assert np.all(np.isfinite(f))
+        assert np.linalg.norm(f) <= bound * (1 + 1e-12) + 1e-15
+        assert np.linalg.norm(f - prev) <= max_step * (1 + 1e-9) + 1e-15
+        prev = f
+
+    for ev in events:
+        if ev[0] == "engage":
+            g.engage(ev[1])
+        elif ev[0] == "target":
+            g.set_target(ev[1])
+        elif ev[0] == "release":
+            g.release()
+        elif ev[0] == "nan":
+            for _ in range(ev[1]):
+                s = p.copy()
+                s[rng.integers(0, 3)] = rng.choice([np.nan, np.inf])
+                tick(s)
+        else:
+            _, goal, n, give_v = ev
+            for j in range(n):
+                p = p + (goal - p) * 0.2 + rng.normal(0, 0.002, 3)
+                tick(p, rng.normal(0, 0.5, 3) if give_v else None)
+        tick(p)
+
+
+def test_ramp_in_and_fade_out():
+    opts = GuideOptions(stiffness=200.0, damping=0.0, max_force=2.0, rise_time=0.1, fall_time=0.05, max_step=0.5)
+    g = Guide(opts, device_max_force=3.3)
+    hold = np.zeros(3)
+    g.engage(np.array([0.1, 0.0, 0.0]))  # 20 N spring, saturated at 2 N
+    forces = [np.linalg.norm(g.update(hold)) for _ in range(200)]
+    np.testing.assert_allclose(forces[0], 2.0 * 0.001 / 0.1, rtol=1e-9)  # gain 1/100 after one tick
+    assert all(b >= a - 1e-12 for a, b in zip(forces, forces[1:]))  # monotone ramp
+    np.testing.assert_allclose(forces[-1], 2.0, rtol=1e-12)
+    g.release()
+    fade = [np.linalg.norm(g.update(hold)) for _ in range(60)]
+    assert fade[0] < 2.0 and fade[49] == 0.0  # gone within fall_time (50 ticks)
+
+
+def test_device_bound_wins_over_options():
+    g = Guide(GuideOptions(stiffness=1e4, max_force=50.0, max_step=100.0, rise_time=0.001), device_max_force=3.3)
+    g.engage(np.ones(3))
+    for _ in range(5):
+        f = g.update(np.zeros(3))
+    np.testing.assert_allclose(np.linalg.norm(f), 3.3, rtol=1e-12)
+
+
+def test_nan_decays_to_zero_and_is_counted():
+    g = Guide(GuideOptions(stiffness=100.0, max_force=2.0, max_step=0.02, rise_time=0.001, damping=0.0))
+    g.engage(np.array([1.0, 0, 0]))
+    for _ in range(200):
+        g.update(np.zeros(3))
+    assert np.isclose(np.linalg.norm(g.force), 2.0)
+    out = [np.linalg.norm(g.update(np.array([np.nan, 0, 0]))) for _ in range(101)]
+    assert out[-1] == 0.0 and g.faults == 101
+    assert all(b <= a for a, b in zip(out, out[1:]))
+
+
+def test_damping_opposes_motion():
+    g = Guide(GuideOptions(stiffness=0.0, damping=5.0, max_force=3.0, max_step=10.0, rise_time=0.001))
+    g.engage(np.zeros(3))
+    f = g.update(np.zeros(3), v_h_hip=np.array([0.2, 0.0, 0.0]))
+    np.testing.assert_allclose(f, [-1.0, 0, 0], atol=1e-12)
+    # estimated velocity: steady motion at 0.1 m/s along y converges to -b v
+    g2 = Guide(GuideOptions(stiffness=0.0, damping=5.0, max_force=3.0, max_step=10.0, rise_time=0.001))
+    g2.engage(np.zeros(3))
+    for i in range(500):
+        f = g2.update(np.array([0.0, 0.1 * 0.001 * i, 0.0]))
+    np.testing.assert_allclose(f, [0, -0.5, 0], atol=1e-9)
+
+
+def test_path_force_in_the_device_frame():
+    path = np.column_stack([np.linspace(0, 1, 11), np.zeros(11), np.zeros(11)])
+    pp = PreparedPath(path, np.eye(3))
+    kw = dict(stiffness=100.0, tangent_force=0.5, max_force=3.0)
+    np.testing.assert_allclose(path_guidance_force(np.array([0.35, 0, 0]), pp, np.eye(3), **kw), [0.5, 0, 0], atol=1e-12)
+    f = path_guidance_force(np.array([0.35, 0.01, 0]), pp, np.eye(3), **kw, translation_scale=2.0)
+    np.testing.assert_allclose(f, [0.5, -0.5, 0], atol=1e-12)  # 100 N/m * 1 cm / S_t=2
+    np.testing.assert_allclose(path_guidance_force(np.array([1.0, 0, 0]), pp, np.eye(3), **kw), np.zeros(3), atol=1e-12)
+    R = pin.exp3(np.array([0.0, 0.0, np.pi / 2]))  # vh x axis = world y
+    f_h = path_guidance_force(np.array([0.35, 0, 0]), path, R, **kw)
+    np.testing.assert_allclose(R @ f_h, [0.5, 0, 0], atol=1e-12)  # R_w_vh · F_h is the world force
+    np.testing.assert_allclose(f_h, [0, -0.5, 0], atol=1e-12)
+    assert np.linalg.norm(path_guidance_force(np.array([0.3, 5.0, 0]), pp, np.eye(3), **kw)) == pytest.approx(3.0)
+    np.testing.assert_array_equal(path_guidance_force(np.array([np.nan, 0, 0]), pp, np.eye(3), **kw), np.zeros(3))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_path_guide_bounds(seed, toggle):
+    rng = np.random.default_rng(seed)
+    path = np.cumsum(rng.normal(0, 0.01, (100, 3)), axis=0)
+    opts = GuideOptions(stiffness=float(rng.uniform(0, 3000)), tangent_force=float(rng.uniform(0, 5)), max_force=5.0, max_step=0.05)
+    g = Guide(opts, device_max_force=3.3)
+    R = pin.exp3(rng.normal(size=3))
+    g.follow_path(PreparedPath(path, R), R, translation_scale=float(rng.uniform(0.5, 5)))
+    prev = np.zeros(3)
+    for i in range(300):
+        if toggle and i % 97 == 50:
+            g.release() if g.on else g.follow_path(path, R, 2.0)
+        tcp = path[min(i // 3, 99)] + rng.normal(0, 0.02, 3)
+        if i % 41 == 0:
+            tcp[0] = np.nan
+        f = g.update(rng.normal(0, 0.05, 3), p_w_tcp=tcp)
+        assert np.linalg.norm(f) <= 3.3 + 1e-12 and np.linalg.norm(f - prev) <= 0.05 + 1e-12
+        prev = f
+    with pytest.raises(InputError, match="p_w_tcp"):
+        g.follow_path(path, R, 1.0)
+        g.update(np.zeros(3))
+
+
+def test_from_device_uses_the_preset():
+    from teleresync.scenes.model import DeviceSpec
+
+    dev = DeviceSpec("phantom", -0.08 * np.ones(3), 0.08 * np.ones(3), max_force=3.3, stiffness=150.0, damping=1.5)
+    g = Guide.from_device(dev, max_force=10.0)
+    assert g.bound == 3.3 and g.options.stiffness == 150.0 and math.isclose(g.options.damping, 1.5)
