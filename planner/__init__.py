@@ -1,1 +1,35 @@
-"""placeholder"""
+"""Collision checking, OMPL joint-space planning, IK and dense TCP paths for a scene's task.
+
+Entry points: :func:`plan_task` (scene → :class:`PlannedPath`), :func:`make_collision_world`,
+:func:`solve_ik` / :func:`ik_step`, :func:`load_path`.
+"""
+
+from teleresync.planner.collision import BACKENDS, DEFAULT_BACKEND, Clearance, CollisionWorld, make_collision_world
+from teleresync.planner.ik import IKStepResult, ik_step, solve_ik
+from teleresync.planner.ompl_plan import DEFAULT_PLANNER, PLANNERS, QueryResult, plan_query
+from teleresync.planner.task import DenseCheck, dense_recheck, plan_task, resolve_waypoints
+from teleresync.planner.tcp_path import PlannedPath, Segment, densify, load_path, path_from_dict
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_BACKEND",
+    "DEFAULT_PLANNER",
+    "PLANNERS",
+    "Clearance",
+    "CollisionWorld",
+    "DenseCheck",
+    "IKStepResult",
+    "PlannedPath",
+    "QueryResult",
+    "Segment",
+    "dense_recheck",
+    "densify",
+    "ik_step",
+    "load_path",
+    "make_collision_world",
+    "path_from_dict",
+    "plan_query",
+    "plan_task",
+    "resolve_waypoints",
+    "solve_ik",
+]

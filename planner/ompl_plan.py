@@ -1,0 +1,178 @@
+"""Joint-space motion planning with OMPL: one collision-free query between two configurations.
+
+The state space is ``ob.RealVectorStateSpace(nq)`` bounded by the robot's joint limits; a state is
+valid when it is inside the limits and collision-free in the :class:`CollisionWorld`. OMPL's
+motion check is discrete, at ``check_step`` radians (joint-space Euclidean norm) converted to a
+fraction of ``space.getMaximumExtent()``; :mod:`teleresync.planner.task` re-checks the final path
+densely.
+
+Repeatability: OMPL's random generator is global. Each query seeds it (``ompl.util.RNG.setSeed``)
+right before the planner and the path simplifier are created, and simplification runs a fixed
+amount of work (``PathSimplifier.simplifyMax``, not a time budget). The optimizing planners
+(RRTstar, PRM, BITstar) get a path-length objective whose cost threshold (``COST_THRESHOLD``,
+finite but huge) any solution satisfies, so they return at their first solution instead of
+using the whole time limit. With a deterministic validity checker, the same seed then gives
+the same path for RRTConnect, RRTstar, BITstar and KPIECE1. OMPL's PRM builds its roadmap and
+checks for a solution in two threads, so its result can vary between runs with the same seed.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from ompl import base as ob
+from ompl import geometric as og
+from ompl import util as ou
+
+from teleresync import _checks
+from teleresync.errors import InputError, PlanningError
+
+log = logging.getLogger(__name__)
+
+PLANNERS = ("RRTConnect", "RRTstar", "PRM", "BITstar", "KPIECE1", "BKPIECE1", "RRT")
+DEFAULT_PLANNER = "RRTConnect"
+OPTIMIZING = frozenset({"RRTstar", "PRM", "BITstar"})
+COST_THRESHOLD = 1.0e9  # path length [rad]; any solution satisfies it, so optimizing planners stop early
+
+ou.setLogLevel(ou.LOG_WARN)
+
+
+@dataclass(frozen=True)
+class QueryResult:
+    """One planned query.
+
+    Attributes:
+        path: (M, nq) joint configurations from start to goal [rad], simplified.
+        planning_time_s: time spent in the planner [s] (wall clock).
+        simplify_time_s: time spent simplifying [s] (wall clock).
+        planner: planner name.
+        status: OMPL's status string.
+    """
+
+    path: np.ndarray
+    planning_time_s: float
+    simplify_time_s: float
+    planner: str
+    status: str
+
+
+def check_planner(name: str) -> str:
+    """``name`` if it is a known planner, else ``UnknownNameError`` listing them."""
+    return _checks.one_of(name, "planner", PLANNERS)
+
+
+def seed_ompl(seed: int) -> None:
+    """Seed OMPL's global generator from a non-negative integer (OMPL rejects 0, so seed + 1 is used)."""
+    if not isinstance(seed, (int, np.integer)) or isinstance(seed, bool) or seed < 0:
+        raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)  # "random number generation already started" is expected here
+    try:
+        ou.RNG.setSeed(int(seed) % (2**32 - 2) + 1)
+    finally:
+        ou.setLogLevel(level)
+
+
+def _state_to_array(state, n: int) -> np.ndarray:
+    return np.fromiter((state[i] for i in range(n)), dtype=float, count=n)
+
+
+def plan_query(
+    world,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    *,
+    planner: str = DEFAULT_PLANNER,
+    time_limit: float = 2.0,
+    seed: int = 0,
+    simplify: bool = True,
+    check_step: float = 0.05,
+    what: str = "query",
+) -> QueryResult:
+    """Plan a collision-free joint path from ``q_start`` to ``q_goal``.
+
+    Args:
+        world: the :class:`~teleresync.planner.collision.CollisionWorld` (gives the robot and limits).
+        q_start, q_goal: (nq,) configurations [rad]; both must be valid (the caller checks and
+            reports which bodies collide).
+        planner: one of :data:`PLANNERS`.
+        time_limit: planner time budget [s] (> 0).
+        seed: OMPL seed (integer >= 0).
+        simplify: run ``PathSimplifier.simplifyMax`` on the solution.
+        check_step: OMPL's discrete motion-check spacing [rad, joint-space norm] (> 0).
+        what: name of the query in error messages (e.g. "segment 2 (grasp -> lift)").
+
+    Returns:
+        :class:`QueryResult` with an (M, nq) array, M >= 2, first row ``q_start``, last ``q_goal``.
+
+    Raises:
+        UnknownNameError: unknown planner.
+        PlanningError: no exact solution within ``time_limit``.
+    """
+    check_planner(planner)
+    time_limit = _checks.positive(time_limit, "time_limit")
+    check_step = _checks.positive(check_step, "check_step")
+    robot = world.robot
+    nq = robot.model.nq
+    q_start = _checks.finite_array(q_start, "q_start", (nq,))
+    q_goal = _checks.finite_array(q_goal, "q_goal", (nq,))
+    for label, q in (("start", q_start), ("goal", q_goal)):
+        if not world.is_valid(q):
+            pairs = world.colliding_pairs(q)
+            why = f"in collision ({', '.join(f'{a} <-> {b}' for a, b in pairs)})" if pairs else "outside the joint limits"
+            raise PlanningError(f"{what}: the {label} configuration is {why}")
+    seed_ompl(seed)
+
+    space = ob.RealVectorStateSpace(nq)
+    bounds = ob.RealVectorBounds(nq)
+    for i in range(nq):
+        bounds.setLow(i, float(robot.q_lo[i]))
+        bounds.setHigh(i, float(robot.q_hi[i]))
+    space.setBounds(bounds)
+    ss = og.SimpleSetup(space)
+    fast = getattr(world, "in_collision_unchecked", None) or world.in_collision
+
+    def is_valid(state) -> bool:
+        return not fast(_state_to_array(state, nq))
+
+    ss.setStateValidityChecker(is_valid)
+    si = ss.getSpaceInformation()
+    si.setStateValidityCheckingResolution(min(1.0, check_step / space.getMaximumExtent()))
+    ss.setPlanner(getattr(og, planner)(si))
+    start, goal = space.allocState(), space.allocState()
+    for i in range(nq):
+        start[i] = float(q_start[i])
+        goal[i] = float(q_goal[i])
+    ss.setStartAndGoalStates(start, goal)
+    if planner in OPTIMIZING:
+        objective = ob.PathLengthOptimizationObjective(si)
+        objective.setCostThreshold(ob.Cost(COST_THRESHOLD))
+        ss.setOptimizationObjective(objective)
+    ss.setup()
+
+    level = ou.getLogLevel()
+    ou.setLogLevel(ou.LOG_NONE)  # failures are reported by PlanningError, not OMPL's console output
+    try:
+        t0 = time.perf_counter()
+        status = ss.solve(float(time_limit))
+        t_plan = time.perf_counter() - t0
+    finally:
+        ou.setLogLevel(level)
+    if not ss.haveExactSolutionPath():
+        raise PlanningError(
+            f"{what}: no path found by {planner} within the time limit of {time_limit:g} s "
+            f"(OMPL status: {status.asString()}, seed {seed})"
+        )
+    path = ss.getSolutionPath()
+    t1 = time.perf_counter()
+    if simplify:
+        simplifier = ss.getPathSimplifier()
+        simplifier.simplifyMax(path)
+    t_simp = time.perf_counter() - t1
+    out = np.array([_state_to_array(path.getState(k), nq) for k in range(path.getStateCount())])
+    out[0], out[-1] = q_start, q_goal
+    log.debug("%s: %s found %d states in %.3f s (+%.3f s simplify)", what, planner, len(out), t_plan, t_simp)
+    return QueryResult(out, t_plan, t_simp, planner, status.asString())

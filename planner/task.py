@@ -1,0 +1,253 @@
+"""Planning a scene's task: waypoints → IK → one OMPL query per segment → dense re-check → TCP path.
+
+:func:`plan_task` is the library entry point (``teleresync.planner.plan_task``). The returned
+path is never in collision: after planning, every edge of the final joint path is re-checked at
+≤ ``DENSE_TCP_STEP`` of TCP travel and ≤ ``DENSE_JOINT_STEP`` per joint between checked states
+(:func:`dense_recheck`). A segment whose dense check fails is re-planned once with a 5× finer
+OMPL motion-check resolution; if it still fails, ``PlanningError`` names the segment and bodies.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Optional
+
+import numpy as np
+import pinocchio as pin
+
+from teleresync import _checks
+from teleresync.errors import InputError, PlanningError
+from teleresync.planner.collision import CollisionWorld, make_collision_world
+from teleresync.planner.ik import solve_ik
+from teleresync.planner.ompl_plan import DEFAULT_PLANNER, check_planner, plan_query
+from teleresync.planner.tcp_path import DEFAULT_MAX_ANGLE, DEFAULT_MAX_STEP, PlannedPath, Segment, densify
+from teleresync.scenes.model import Scene
+
+log = logging.getLogger(__name__)
+
+DENSE_TCP_STEP = 0.001  # m, TCP travel between dense re-check states
+DENSE_JOINT_STEP = 0.01  # rad, per joint, between dense re-check states
+DENSE_ANGLE_STEP = 0.05  # rad, TCP rotation between dense re-check states
+
+
+@dataclass(frozen=True)
+class DenseCheck:
+    """Result of :func:`dense_recheck`.
+
+    Attributes:
+        collision_free: True if no checked state collides.
+        states_checked: number of configurations checked.
+        first_colliding_index: index of the first joint-path edge (its start vertex) whose
+            checked states collide, or -1.
+        q_colliding: (nq,) first colliding configuration [rad] or None.
+        pairs: body pairs in contact at ``q_colliding``.
+    """
+
+    collision_free: bool
+    states_checked: int
+    first_colliding_index: int = -1
+    q_colliding: Optional[np.ndarray] = None
+    pairs: tuple[tuple[str, str], ...] = ()
+
+
+def dense_recheck(
+    world: CollisionWorld,
+    joint_path: np.ndarray,
+    *,
+    tcp_step: float = DENSE_TCP_STEP,
+    joint_step: float = DENSE_JOINT_STEP,
+    angle_step: float = DENSE_ANGLE_STEP,
+) -> DenseCheck:
+    """Check a piecewise-linear joint path densely for collisions and joint-limit violations.
+
+    Each edge is subdivided so consecutive checked states are at most ``tcp_step`` [m] of TCP
+    travel, ``angle_step`` [rad] of TCP rotation and ``joint_step`` [rad] per joint apart.
+
+    Args:
+        world: the collision world.
+        joint_path: (M, nq) configurations [rad].
+
+    Returns:
+        :class:`DenseCheck`; stops at the first colliding state.
+    """
+    robot = world.robot
+    joint_path = _checks.finite_array(joint_path, "joint_path", (None, robot.model.nq))
+    checked = 0
+    for k in range(len(joint_path)):
+        if k == 0:
+            states = joint_path[:1]
+        else:
+            states, _, _ = densify(
+                robot.model,
+                robot.tcp_frame_id,
+                joint_path[k - 1 : k + 1],
+                max_step=tcp_step,
+                max_angle=angle_step,
+                max_joint_step=joint_step,
+            )
+            states = states[1:]
+        for q in states:
+            checked += 1
+            if not world.is_valid(q):
+                return DenseCheck(False, checked, max(k - 1, 0), q.copy(), tuple(world.colliding_pairs(q)))
+    return DenseCheck(True, checked)
+
+
+def _check_limits(robot, q: np.ndarray, what: str) -> None:
+    names = list(robot.model.names)[1:]
+    for i in range(robot.model.nq):
+        if q[i] < robot.q_lo[i] or q[i] > robot.q_hi[i]:
+            joint = names[i] if robot.model.nq == robot.model.njoints - 1 else f"q[{i}]"
+            raise PlanningError(
+                f"{what}: joint {joint} = {q[i]:.4f} is outside its limits [{robot.q_lo[i]:.4f}, {robot.q_hi[i]:.4f}]"
+            )
+
+
+def _check_free(world: CollisionWorld, q: np.ndarray, what: str) -> None:
+    pairs = world.colliding_pairs(q)
+    if pairs:
+        raise PlanningError(f"{what}: configuration is in collision: {', '.join(f'{a} <-> {b}' for a, b in pairs)}")
+
+
+def resolve_waypoints(scene: Scene, world: CollisionWorld, seed: int = 0) -> list[np.ndarray]:
+    """Joint configurations (nq,) [rad] of the scene's waypoints, in order.
+
+    Joint waypoints are checked (limits, collisions); TCP waypoints are solved by IK from the
+    previous waypoint's configuration, choosing the solution nearest to it.
+
+    Raises:
+        PlanningError: naming the waypoint (and the joint or the colliding bodies).
+    """
+    robot = scene.robot
+    out: list[np.ndarray] = []
+    for k, wp in enumerate(scene.waypoints):
+        what = f"waypoint {k} ({wp.name!r})"
+        if wp.q is not None:
+            q = _checks.finite_array(wp.q, f"waypoints[{k}].q", (robot.model.nq,))
+            _check_limits(robot, q, what)
+            _check_free(world, q, what)
+        elif wp.T_w_tcp is not None:
+            q_prev = out[-1] if out else robot.q_home
+            q = solve_ik(robot, wp.T_w_tcp, q0=q_prev, q_ref=q_prev, world=world, seed=seed + k, n_candidates=4, what=what)
+        else:
+            raise InputError(f"waypoints[{k}] ({wp.name!r}): needs a joint configuration q or a TCP pose T_w_tcp")
+        out.append(np.array(q, dtype=float))
+    return out
+
+
+def plan_task(
+    scene: Scene,
+    *,
+    planner: str = DEFAULT_PLANNER,
+    time_limit: float = 2.0,
+    seed: int = 0,
+    max_step: float = DEFAULT_MAX_STEP,
+    max_angle: float = DEFAULT_MAX_ANGLE,
+    backend: Optional[str] = None,
+    check_step: float = 0.05,
+    simplify: bool = True,
+    world: Optional[CollisionWorld] = None,
+) -> PlannedPath:
+    """Plan the scene's whole task as one continuous, collision-free joint and TCP path.
+
+    Args:
+        scene: the cell (robot, obstacles, at least two waypoints).
+        planner: OMPL planner name (see ``teleresync.planner.PLANNERS``).
+        time_limit: planner time budget per segment [s].
+        seed: seed for OMPL (segment k uses ``seed + k``) and for IK restarts.
+        max_step: largest TCP translation between consecutive path points [m].
+        max_angle: largest TCP rotation between consecutive path points [rad].
+        backend: collision backend ("coal", "fcl"; None = default).
+        check_step: OMPL's discrete motion-check spacing [rad, joint-space norm].
+        simplify: simplify each segment with OMPL's path simplifier.
+        world: an existing collision world for ``scene`` (else one is built).
+
+    Returns:
+        :class:`PlannedPath` with ``joint_path`` (N, nq) and ``tcp_path`` (N frames), spacing
+        ≤ ``max_step`` / ``max_angle``, waypoint indices, segments and timing.
+
+    Raises:
+        UnknownNameError: unknown planner or backend.
+        InputError: malformed arguments.
+        PlanningError: a waypoint is in collision / outside the limits / has no IK solution, a
+            segment has no path within the time limit, or the dense re-check fails.
+    """
+    if not isinstance(scene, Scene):
+        raise InputError(f"scene: expected a Scene, got {type(scene).__name__}")
+    check_planner(planner)
+    _checks.positive(time_limit, "time_limit")
+    _checks.positive(max_step, "max_step")
+    _checks.positive(max_angle, "max_angle")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    if len(scene.waypoints) < 2:
+        raise InputError(f"scene.waypoints: a task needs at least 2 waypoints, got {len(scene.waypoints)}")
+    t_start = time.perf_counter()
+    world = make_collision_world(scene, backend=backend) if world is None else world
+    robot = scene.robot
+    qs = resolve_waypoints(scene, world, seed=int(seed))
+    names = [wp.name for wp in scene.waypoints]
+
+    pieces: list[np.ndarray] = []
+    seg_times: list[float] = []
+    n_states = 0
+    for k in range(len(qs) - 1):
+        what = f"segment {k} ({names[k]!r} -> {names[k + 1]!r})"
+        step = check_step
+        for attempt in range(2):
+            res = plan_query(
+                world, qs[k], qs[k + 1], planner=planner, time_limit=time_limit, seed=int(seed) + k,
+                simplify=simplify, check_step=step, what=what,
+            )
+            dense_q, _, _ = densify(robot.model, robot.tcp_frame_id, res.path, max_step=max_step, max_angle=max_angle)
+            check = dense_recheck(world, dense_q)
+            n_states += check.states_checked
+            if check.collision_free:
+                break
+            if attempt == 0:
+                log.info("%s: dense re-check found %s; re-planning with check_step %.4f", what, check.pairs, step / 5)
+                step = check_step / 5
+        if not check.collision_free:
+            raise PlanningError(
+                f"{what}: the planned path collides under the dense re-check "
+                f"({', '.join(f'{a} <-> {b}' for a, b in check.pairs)}) at q = {np.round(check.q_colliding, 4).tolist()}"
+            )
+        seg_times.append(res.planning_time_s + res.simplify_time_s)
+        pieces.append(dense_q if k == 0 else dense_q[1:])
+
+    joint_path = np.concatenate(pieces, axis=0)
+    data = robot.model.createData()
+    tcp_path = []
+    for q in joint_path:
+        pin.framesForwardKinematics(robot.model, data, q)
+        tcp_path.append(data.oMf[robot.tcp_frame_id].copy())
+    bounds = np.cumsum([0] + [len(p) for p in pieces]) - 1
+    wp_idx = np.concatenate([[0], bounds[1:]]).astype(int)
+    segments = tuple(
+        Segment(names[k], names[k + 1], int(wp_idx[k]), int(wp_idx[k + 1]), float(seg_times[k])) for k in range(len(seg_times))
+    )
+    total = time.perf_counter() - t_start
+    return PlannedPath(
+        robot=robot.name,
+        tcp_frame=robot.tcp_frame,
+        joint_path=joint_path,
+        tcp_path=tcp_path,
+        waypoint_names=tuple(names),
+        waypoint_indices=wp_idx,
+        segments=segments,
+        planner=planner,
+        seed=int(seed),
+        planning_time_s=float(total),
+        max_step=float(max_step),
+        max_angle=float(max_angle),
+        scene=scene.name,
+        backend=world.backend,
+        dense_check={
+            "collision_free": True,
+            "states_checked": int(n_states),
+            "max_tcp_step_m": DENSE_TCP_STEP,
+            "max_joint_step_rad": DENSE_JOINT_STEP,
+        },
+    )

@@ -1,0 +1,354 @@
+"""The planned TCP path: joint path densified by TCP spacing, its FK frames, and ``path.json``.
+
+:func:`densify` subdivides a joint path (linear interpolation in joint space with
+``pin.interpolate``) until consecutive TCP frames are at most ``max_step`` apart in translation
+[m] and ``max_angle`` in rotation [rad] (and optionally ``max_joint_step`` per joint [rad]).
+Every TCP frame keeps its joint configuration: ``tcp_path[i] == FK(joint_path[i])``.
+
+``path.json`` keys (poses are ``[x, y, z, qx, qy, qz, qw]``, the ``pin.SE3ToXYZQUAT`` order):
+``format`` (int), ``robot``, ``tcp_frame``, ``scene``, ``joint_path`` (N × nq, rad),
+``tcp_path`` (N × 7), ``max_step`` (m), ``max_angle`` (rad), ``planner``, ``seed``,
+``planning_time_s``, ``backend``, ``waypoint_names``, ``waypoint_indices`` (indices into the
+path), ``segments`` (list of ``{from, to, start_index, end_index, planning_time_s}``),
+``length_m`` (TCP path length), ``dense_check`` (``{states_checked, max_tcp_step_m,
+max_joint_step_rad, collision_free}``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import pinocchio as pin
+
+from teleresync import _checks
+from teleresync.errors import InputError
+
+FORMAT_VERSION = 1
+DEFAULT_MAX_STEP = 0.005  # m
+DEFAULT_MAX_ANGLE = 0.05  # rad
+QUAT_TOL = 1e-6
+
+
+def fk_tcp(model: pin.Model, data: pin.Data, tcp_frame_id: int, q: np.ndarray) -> pin.SE3:
+    """TCP pose ``T_w_tcp`` at ``q`` (nq,) (a copy, safe to store)."""
+    pin.framesForwardKinematics(model, data, q)
+    return data.oMf[tcp_frame_id].copy()
+
+
+def _spacing(Ta: pin.SE3, Tb: pin.SE3) -> tuple[float, float]:
+    """Translation [m] and rotation [rad] between two frames."""
+    dp = float(np.linalg.norm(Tb.translation - Ta.translation))
+    dr = float(np.linalg.norm(pin.log3(Ta.rotation.T @ Tb.rotation)))
+    return dp, dr
+
+
+def densify(
+    model: pin.Model,
+    tcp_frame_id: int,
+    joint_path: np.ndarray,
+    *,
+    max_step: float = DEFAULT_MAX_STEP,
+    max_angle: float = DEFAULT_MAX_ANGLE,
+    max_joint_step: Optional[float] = None,
+) -> tuple[np.ndarray, list[pin.SE3], np.ndarray]:
+    """Subdivide a joint path until the TCP spacing bounds hold.
+
+    Args:
+        model: Pinocchio model (FK in the world frame).
+        tcp_frame_id: TCP frame index.
+        joint_path: (M, nq) configurations [rad], M >= 1.
+        max_step: largest TCP translation between consecutive outputs [m] (> 0).
+        max_angle: largest TCP rotation between consecutive outputs [rad] (> 0).
+        max_joint_step: if given, largest change of any joint between outputs [rad].
+
+    Returns:
+        ``(q (N, nq), tcp_path list of N pin.SE3, vertex_index (M,))`` where
+        ``q[vertex_index[k]] == joint_path[k]``.
+    """
+    joint_path = _checks.finite_array(joint_path, "joint_path", (None, model.nq))
+    if len(joint_path) == 0:
+        raise InputError("joint_path: expected at least one configuration, got 0")
+    max_step = _checks.positive(max_step, "max_step")
+    max_angle = _checks.positive(max_angle, "max_angle")
+    if max_joint_step is not None:
+        max_joint_step = _checks.positive(max_joint_step, "max_joint_step")
+    data = model.createData()
+    qs = [joint_path[0].copy()]
+    Ts = [fk_tcp(model, data, tcp_frame_id, joint_path[0])]
+    vertex_index = [0]
+    for k in range(1, len(joint_path)):
+        qa, qb = joint_path[k - 1], joint_path[k]
+        n = 1
+        if max_joint_step is not None:
+            n = max(1, math.ceil(float(np.max(np.abs(pin.difference(model, qa, qb)))) / max_joint_step))
+        while True:
+            seg_q = [pin.interpolate(model, qa, qb, i / n) for i in range(1, n + 1)]
+            seg_q[-1] = qb.copy()
+            seg_T = [fk_tcp(model, data, tcp_frame_id, q) for q in seg_q]
+            ratio = 0.0
+            prev = Ts[-1]
+            for T in seg_T:
+                dp, dr = _spacing(prev, T)
+                ratio = max(ratio, dp / max_step, dr / max_angle)
+                prev = T
+            if ratio <= 1.0:
+                break
+            n = max(n + 1, math.ceil(n * ratio * 1.1))
+        qs.extend(seg_q)
+        Ts.extend(seg_T)
+        vertex_index.append(len(qs) - 1)
+    return np.array(qs), Ts, np.array(vertex_index, dtype=int)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One planned segment of the task.
+
+    Attributes:
+        start: name of the waypoint it starts at; end: the waypoint it ends at.
+        start_index, end_index: indices of those waypoints in the full path.
+        planning_time_s: OMPL planning + simplification time [s].
+    """
+
+    start: str
+    end: str
+    start_index: int
+    end_index: int
+    planning_time_s: float
+
+
+@dataclass
+class PlannedPath:
+    """A planned, collision-checked task path.
+
+    Attributes:
+        robot: example-robot-data name or URDF path.
+        tcp_frame: Pinocchio TCP frame name.
+        joint_path: (N, nq) configurations [rad].
+        tcp_path: N ``pin.SE3`` frames ``T_w_tcp``, ``tcp_path[i] == FK(joint_path[i])``.
+        waypoint_names: task waypoint names, in order.
+        waypoint_indices: (W,) index of each waypoint in the path.
+        segments: one :class:`Segment` per consecutive waypoint pair.
+        planner, seed: what produced it.
+        planning_time_s: total time [s] (IK + OMPL + simplification + dense check + densify).
+        max_step: TCP translation bound between consecutive points [m].
+        max_angle: TCP rotation bound between consecutive points [rad].
+        scene: scene name; backend: collision backend used.
+        dense_check: result of the dense re-check (states_checked, bounds, collision_free).
+    """
+
+    robot: str
+    tcp_frame: str
+    joint_path: np.ndarray
+    tcp_path: list[pin.SE3]
+    waypoint_names: tuple[str, ...] = ()
+    waypoint_indices: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=int))
+    segments: tuple[Segment, ...] = ()
+    planner: str = ""
+    seed: int = 0
+    planning_time_s: float = 0.0
+    max_step: float = DEFAULT_MAX_STEP
+    max_angle: float = DEFAULT_MAX_ANGLE
+    scene: str = ""
+    backend: str = ""
+    dense_check: dict = field(default_factory=dict)
+
+    @property
+    def points_w(self) -> np.ndarray:
+        """(N, 3) TCP positions in the world frame [m]."""
+        return np.array([T.translation for T in self.tcp_path]).reshape(-1, 3)
+
+    @property
+    def length_m(self) -> float:
+        """TCP path length [m] (sum of consecutive point distances)."""
+        p = self.points_w
+        return float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0
+
+    @property
+    def joint_length_rad(self) -> float:
+        """Joint-space path length [rad] (sum of Euclidean steps)."""
+        q = self.joint_path
+        return float(np.linalg.norm(np.diff(q, axis=0), axis=1).sum()) if len(q) > 1 else 0.0
+
+    def __len__(self) -> int:
+        return len(self.tcp_path)
+
+    def to_dict(self) -> dict:
+        """The JSON-ready dictionary of ``path.json``."""
+        return {
+            "format": FORMAT_VERSION,
+            "robot": self.robot,
+            "tcp_frame": self.tcp_frame,
+            "scene": self.scene,
+            "planner": self.planner,
+            "seed": int(self.seed),
+            "planning_time_s": float(self.planning_time_s),
+            "backend": self.backend,
+            "max_step": float(self.max_step),
+            "max_angle": float(self.max_angle),
+            "length_m": self.length_m,
+            "waypoint_names": list(self.waypoint_names),
+            "waypoint_indices": [int(i) for i in self.waypoint_indices],
+            "segments": [
+                {
+                    "from": s.start,
+                    "to": s.end,
+                    "start_index": s.start_index,
+                    "end_index": s.end_index,
+                    "planning_time_s": s.planning_time_s,
+                }
+                for s in self.segments
+            ],
+            "dense_check": dict(self.dense_check),
+            "joint_path": np.asarray(self.joint_path, dtype=float).tolist(),
+            "tcp_path": [pin.SE3ToXYZQUAT(T).tolist() for T in self.tcp_path],
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write ``path.json`` atomically (temp file in the same folder, then ``os.replace``)."""
+        path = Path(path)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        try:
+            with os.fdopen(fd, "w") as fh:
+                json.dump(self.to_dict(), fh)
+                fh.write("\n")
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        return path
+
+
+def _key(d: dict, key: str, where: str):
+    if key not in d:
+        raise InputError(f"{where}: missing key {key!r}")
+    return d[key]
+
+
+def _string(d: dict, key: str, where: str, required: bool = True) -> str:
+    if not required and key not in d:
+        return ""
+    v = _key(d, key, where)
+    if not isinstance(v, str):
+        raise InputError(f"{where}: key {key!r} must be a string, got {v!r}")
+    return v
+
+
+def _number(d: dict, key: str, where: str, positive: bool = False, default: Optional[float] = None) -> float:
+    if default is not None and key not in d:
+        return default
+    v = _key(d, key, where)
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (positive and v <= 0):
+        allowed = "a finite number > 0" if positive else "a finite number"
+        raise InputError(f"{where}: key {key!r} must be {allowed}, got {v!r}")
+    return float(v)
+
+
+def path_from_dict(d: dict, where: str = "path.json") -> PlannedPath:
+    """Validate a ``path.json`` dictionary and build the :class:`PlannedPath` (InputError names the key)."""
+    if not isinstance(d, dict):
+        raise InputError(f"{where}: expected a JSON object at the top level, got {type(d).__name__}")
+    robot = _string(d, "robot", where)
+    tcp_frame = _string(d, "tcp_frame", where)
+    planner = _string(d, "planner", where)
+    seed = _key(d, "seed", where)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise InputError(f"{where}: key 'seed' must be an integer >= 0, got {seed!r}")
+    planning_time_s = _number(d, "planning_time_s", where)
+    if planning_time_s < 0:
+        raise InputError(f"{where}: key 'planning_time_s' must be >= 0, got {planning_time_s!r}")
+    max_step = _number(d, "max_step", where, positive=True)
+    max_angle = _number(d, "max_angle", where, positive=True, default=DEFAULT_MAX_ANGLE)
+    try:
+        jp = _checks.finite_array(_key(d, "joint_path", where), "joint_path", (None, None))
+    except InputError as exc:
+        raise InputError(f"{where}: key 'joint_path' must be a non-empty N x nq list of finite numbers ({exc})") from exc
+    if len(jp) == 0 or jp.shape[1] == 0:
+        raise InputError(f"{where}: key 'joint_path' must be a non-empty N x nq list, got shape {jp.shape}")
+    try:
+        tp = _checks.finite_array(_key(d, "tcp_path", where), "tcp_path", (None, 7))
+    except InputError as exc:
+        raise InputError(f"{where}: key 'tcp_path' must be an N x 7 list of [x, y, z, qx, qy, qz, qw] ({exc})") from exc
+    if len(tp) != len(jp):
+        raise InputError(f"{where}: key 'tcp_path' has {len(tp)} poses but 'joint_path' has {len(jp)}; they must match")
+    norms = np.linalg.norm(tp[:, 3:], axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUAT_TOL)
+    if len(bad):
+        raise InputError(
+            f"{where}: key 'tcp_path' entry {int(bad[0])} has a quaternion of norm {norms[bad[0]]:.6f}; allowed: unit quaternions (qx, qy, qz, qw)"
+        )
+    tcp_path = [pin.XYZQUATToSE3(row) for row in tp]
+    names = d.get("waypoint_names", [])
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise InputError(f"{where}: key 'waypoint_names' must be a list of strings, got {names!r}")
+    idx = d.get("waypoint_indices", [])
+    if (
+        not isinstance(idx, list)
+        or not all(isinstance(i, int) and not isinstance(i, bool) and 0 <= i < len(jp) for i in idx)
+        or list(idx) != sorted(idx)
+    ):
+        raise InputError(f"{where}: key 'waypoint_indices' must be a sorted list of path indices in [0, {len(jp)}), got {idx!r}")
+    segs_raw = d.get("segments", [])
+    if not isinstance(segs_raw, list):
+        raise InputError(f"{where}: key 'segments' must be a list, got {segs_raw!r}")
+    segments = []
+    for k, s in enumerate(segs_raw):
+        w = f"{where}: segments[{k}]"
+        if not isinstance(s, dict):
+            raise InputError(f"{w} must be an object, got {s!r}")
+        segments.append(
+            Segment(
+                _string(s, "from", w),
+                _string(s, "to", w),
+                int(_number(s, "start_index", w)),
+                int(_number(s, "end_index", w)),
+                _number(s, "planning_time_s", w),
+            )
+        )
+    dense = d.get("dense_check", {})
+    if not isinstance(dense, dict):
+        raise InputError(f"{where}: key 'dense_check' must be an object, got {dense!r}")
+    return PlannedPath(
+        robot=robot,
+        tcp_frame=tcp_frame,
+        joint_path=jp,
+        tcp_path=tcp_path,
+        waypoint_names=tuple(names),
+        waypoint_indices=np.array(idx, dtype=int),
+        segments=tuple(segments),
+        planner=planner,
+        seed=seed,
+        planning_time_s=planning_time_s,
+        max_step=max_step,
+        max_angle=max_angle,
+        scene=_string(d, "scene", where, required=False),
+        backend=_string(d, "backend", where, required=False),
+        dense_check=dense,
+    )
+
+
+def load_path(path: str | os.PathLike) -> PlannedPath:
+    """Read and validate a ``path.json`` file.
+
+    Raises:
+        InputError: missing file, invalid JSON, or a missing/malformed key (named in the message).
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"path file: cannot read {str(path)!r}: {exc.strerror or exc}") from exc
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    return path_from_dict(d, where=str(path))
