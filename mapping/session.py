@@ -72,20 +72,39 @@ class SessionEvent:
 SE3Like = Union[pin.SE3, np.ndarray]
 
 
-def _sample(T_h_hip: SE3Like) -> Optional[tuple[np.ndarray, np.ndarray]]:
-    """(R, p) of a device sample, or None if it is not a finite proper rotation (a fault)."""
+_BIG = 1e6  # |position| bound [m] of a plausible device sample
+_ORTHO_TOL = 1e-6
+
+
+def _sample(T_h_hip: SE3Like) -> Optional[pin.SE3]:
+    """The device sample as pin.SE3, or None if it is not finite with a proper rotation (a fault).
+
+    Plain float arithmetic on the 16 entries: a NaN fails every comparison, so one pass checks
+    finiteness, orthonormality (within 1e-6) and det > 0 in ~2 µs, inside the haptic budget.
+    """
     if isinstance(T_h_hip, pin.SE3):
-        R, p = T_h_hip.rotation, T_h_hip.translation
+        M = T_h_hip.homogeneous
     else:
         M = np.asarray(T_h_hip, dtype=float)
         if M.shape != (4, 4):
             return None
-        R, p = M[:3, :3], M[:3, 3]
-    if not (np.isfinite(R).all() and np.isfinite(p).all()):
+    (a, b, c, x), (d, e, f, y), (g, h, i, z), _ = M.tolist()
+    tol = _ORTHO_TOL
+    ok = (
+        abs(a * a + d * d + g * g - 1.0) <= tol
+        and abs(b * b + e * e + h * h - 1.0) <= tol
+        and abs(c * c + f * f + i * i - 1.0) <= tol
+        and abs(a * b + d * e + g * h) <= tol
+        and abs(a * c + d * f + g * i) <= tol
+        and abs(b * c + e * f + h * i) <= tol
+        and a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g) > 0.0
+        and -_BIG < x < _BIG
+        and -_BIG < y < _BIG
+        and -_BIG < z < _BIG
+    )
+    if not ok:
         return None
-    if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0.0:
-        return None
-    return R, p
+    return T_h_hip if isinstance(T_h_hip, pin.SE3) else pin.SE3(M[:3, :3].copy(), M[:3, 3].copy())
 
 
 class TeleopSession:
@@ -132,7 +151,9 @@ class TeleopSession:
         self._n_ticks = 0
         self._sync: Optional[Synchronization] = None
         self._R_h_hip0 = np.eye(3)
-        self._last_sample: Optional[tuple[np.ndarray, np.ndarray]] = None
+        self._last_sample: Optional[pin.SE3] = None
+        self._K = pin.SE3.Identity()  # rotation-only R_h_hip0 · R_vhip_tcp, precomputed per sync
+        self._R0T = np.eye(3)  # R_h_hip0ᵀ
         self._needs_resync = False
         self.history: list[SyncEvent] = []
         self.events: list[SessionEvent] = []
@@ -190,11 +211,6 @@ class TeleopSession:
         """Re-synchronizations so far: every synchronization after the first coupling."""
         return max(0, len(self.history) - 1)
 
-    @property
-    def avatar_box(self) -> tuple[np.ndarray, np.ndarray]:
-        """Not known to the session (needs the device box); see ``scenes.DeviceSpec``."""
-        raise AttributeError("avatar_box needs the device workspace; use device.box_lo * translation_scale")
-
     # ------------------------------------------------------------------ helpers
     def _now(self, t: Optional[float]) -> float:
         if t is not None:
@@ -204,34 +220,46 @@ class TeleopSession:
             self._t = t
         return self._t
 
-    def _scaled(self, R: np.ndarray, p: np.ndarray) -> pin.SE3:
+    def _scaled(self, T_h_hip: pin.SE3) -> pin.SE3:
+        """Eq. 2 in the session's rotation mode: T_vh_vhip of a validated device sample."""
+        R, p = T_h_hip.rotation, T_h_hip.translation
         if self._mode == "relative":
             return _scale_relative_unchecked(R, p, self._R_h_hip0, self._s_t, self._s_r)
         return pin.SE3(scale_rotation(R, self._s_r), self._s_t * p)
 
-    def _synchronize(self, R: np.ndarray, p: np.ndarray, reason: SyncReason) -> Synchronization:
-        self._R_h_hip0 = R.copy()
-        T_vh_vhip = self._scaled(R, p)
+    def _synchronize(self, T_h_hip: pin.SE3, reason: SyncReason) -> Synchronization:
+        self._R_h_hip0 = T_h_hip.rotation.copy()
+        self._R0T = self._R_h_hip0.T.copy()
+        T_vh_vhip = self._scaled(T_h_hip)
         sync = _synchronize_unchecked(self._T_w_tcp, T_vh_vhip, self.camera.R_w_cam)
         self._sync = sync
+        self._K = pin.SE3(self._R_h_hip0 @ sync.T_vhip_tcp.rotation, np.zeros(3))
         self._needs_resync = False
         self.history.append(
             SyncEvent(self._t, self._camera, self._s_t, self._s_r, sync.T_w_vh, sync.T_vhip_tcp, self._T_w_tcp.copy(), reason)
         )
         return sync
 
+    def _command(self, T_h_hip: pin.SE3) -> pin.SE3:
+        """Eq. 2 + Eq. 1 for a validated sample while coupled (the hot path)."""
+        sync = self._sync
+        if self._mode == "relative":
+            # T_w_tcp = T_w_vh · (exp(S_r log(R R0ᵀ)) R0, S_t p) · T_vhip_tcp, with R0·R_vhip_tcp folded into K
+            R_rel = T_h_hip.rotation @ self._R0T
+            if self._s_r != 1.0:
+                R_rel = pin.exp3(pin.log3(R_rel) * self._s_r)
+            return sync.T_w_vh * pin.SE3(R_rel, T_h_hip.translation * self._s_t) * self._K
+        return sync.T_w_vh * self._scaled(T_h_hip) * sync.T_vhip_tcp
+
     # ------------------------------------------------------------------ events
     def couple(self, T_h_hip: SE3Like, t: Optional[float] = None) -> Synchronization:
         """Attach the robot to the device at sample ``T_h_hip`` (Eq. 3, Eq. 4). Robot does not move."""
-        s = _sample(T_h_hip)
-        if s is None:
-            _checks.se3(T_h_hip, "T_h_hip")  # raises the precise InputError
-            raise InputError("T_h_hip: not a valid device sample")  # pragma: no cover
+        T = _checks.se3(T_h_hip, "T_h_hip")
         self._now(t)
-        self._last_sample = (s[0].copy(), s[1].copy())
+        self._last_sample = T
         if self._sync is None:
             self.events.append(SessionEvent(self._t, "couple", self._camera))
-        return self._synchronize(s[0], s[1], "couple")
+        return self._synchronize(T, "couple")
 
     def decouple(self, t: Optional[float] = None) -> None:
         """Detach (clutch pressed): the robot holds its pose whatever the device does."""
@@ -249,7 +277,7 @@ class TeleopSession:
         self._camera = name
         self.events.append(SessionEvent(self._t, "camera", name))
         if self._sync is not None and self._last_sample is not None:
-            self._synchronize(*self._last_sample, "camera")
+            self._synchronize(self._last_sample, "camera")
 
     def set_scales(
         self, translation_scale: Optional[float] = None, rotation_scale: Optional[float] = None, t: Optional[float] = None
@@ -263,7 +291,7 @@ class TeleopSession:
         self._s_t, self._s_r = s_t, s_r
         self.events.append(SessionEvent(self._t, "scale", f"S_t={s_t:g} S_r={s_r:g}"))
         if self._sync is not None and self._last_sample is not None:
-            self._synchronize(*self._last_sample, "scale")
+            self._synchronize(self._last_sample, "scale")
 
     # ------------------------------------------------------------------ the loop
     def tick(self, T_h_hip: SE3Like, clutch: bool = False, t: Optional[float] = None) -> pin.SE3:
@@ -282,30 +310,23 @@ class TeleopSession:
         else:
             self._now(t)
         self._n_ticks += 1
-        s = _sample(T_h_hip)
-        if s is None:
+        T = _sample(T_h_hip)
+        if T is None:
             self.events.append(SessionEvent(self._t, "fault", "invalid device sample (non-finite or not a rotation)"))
             log.warning("t=%.3f s: invalid device sample; robot holds its pose", self._t)
             if self._sync is not None:
                 self._needs_resync = True
             return self._T_w_tcp.copy()
-        R, p = s
+        self._last_sample = T
         if clutch:
             if self._sync is not None:
                 self._sync = None
                 self.events.append(SessionEvent(self._t, "decouple"))
-            self._last_sample = (R, p)
-            return self._T_w_tcp.copy()
-        if self._sync is None:
+        elif self._sync is None:
             self.events.append(SessionEvent(self._t, "couple", self._camera))
-            self._last_sample = (R, p)
-            self._synchronize(R, p, "couple")
-            return self._T_w_tcp.copy()
-        if self._needs_resync:
-            self._last_sample = (R, p)
-            self._synchronize(R, p, "fault-recovery")
-            return self._T_w_tcp.copy()
-        self._last_sample = (R, p)
-        sync = self._sync
-        self._T_w_tcp = sync.T_w_vh * self._scaled(R, p) * sync.T_vhip_tcp
+            self._synchronize(T, "couple")
+        elif self._needs_resync:
+            self._synchronize(T, "fault-recovery")
+        else:
+            self._T_w_tcp = self._command(T)
         return self._T_w_tcp.copy()
