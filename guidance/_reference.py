@@ -17,7 +17,6 @@ from teleresync.guidance.placement import FIT_TOL, Placement, check_inputs, make
 def place_workspace_naive(path_w, p_w_tcp, R_w_cam, box_lo, box_hi, *, first=None) -> Placement:
     """Same contract as :func:`teleresync.guidance.place_workspace`, grown point by point."""
     path, p, R, lo, hi = check_inputs(path_w, p_w_tcp, R_w_cam, box_lo, box_hi)
-    pts = path.tolist()
     Rl = R.tolist()
     size = (hi - lo).tolist()
     px, py, pz = p.tolist()
@@ -28,7 +27,7 @@ def place_workspace_naive(path_w, p_w_tcp, R_w_cam, box_lo, box_hi, *, first=Non
     # i = Dist2Nearest(P_d, pos(T_W^TCP))
     if first is None:
         i, best = 0, float("inf")
-        for k, (x, y, z) in enumerate(pts):
+        for k, (x, y, z) in enumerate(path.tolist()):
             dx, dy, dz = x - px, y - py, z - pz
             d = dx * dx + dy * dy + dz * dz
             if d < best:
@@ -40,8 +39,8 @@ def place_workspace_naive(path_w, p_w_tcp, R_w_cam, box_lo, box_hi, *, first=Non
     t = to_vh(px, py, pz)
     b_lo, b_hi = list(t), list(t)
     # repeat: B_prev = B; P = P ∪ P_d(i); B = Box(P); i = i + 1 until not Fit(B, W_vH)
-    while i < len(pts):
-        q = to_vh(*pts[i])
+    while i < len(path):
+        q = to_vh(*path[i].tolist())
         n_lo = [min(b_lo[j], q[j]) for j in range(3)]
         n_hi = [max(b_hi[j], q[j]) for j in range(3)]
         if not all(n_hi[j] - n_lo[j] <= size[j] + FIT_TOL for j in range(3)):
