@@ -45,6 +45,24 @@ def _root(
 # ---------------------------------------------------------------- scenes / plan (issue 3)
 
 
+@app.command("scenes")
+def scenes_cmd() -> None:
+    """List the built-in scenes: robot, obstacles, cameras, device and waypoints."""
+    from rich.table import Table
+
+    from teleresync.scenes import builtin_scenes, load_scene
+
+    table = Table(title="built-in scenes (teleresync plan --scene NAME)")
+    for col in ("scene", "robot", "obstacles", "cameras", "device", "waypoints"):
+        table.add_column(col)
+    for name in builtin_scenes():
+        s = load_scene(name)
+        cams = ", ".join(f"{c}*" if c == s.active_camera else c for c in s.cameras)
+        table.add_row(name, s.robot.name, str(len(s.obstacles)), cams, s.device.name, str(len(s.waypoints)))
+    console.print(table)
+    console.print("* active camera at start", style="dim")
+
+
 # ---------------------------------------------------------------- resync (issue 4)
 
 

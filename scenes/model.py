@@ -14,6 +14,7 @@ from typing import Literal, Optional
 import numpy as np
 import pinocchio as pin
 
+from teleresync import _checks
 from teleresync.mapping.camera import Camera
 
 ObstacleKind = Literal["box", "cylinder", "sphere", "mesh"]
@@ -48,10 +49,12 @@ class DeviceSpec:
     Attributes:
         name: preset or user name.
         box_lo, box_hi: (3,) corners of the axis-aligned workspace box in ``h`` [m].
-        max_force: maximum continuous force the device can exert [N] (hard bound).
+        max_force: maximum force the device can exert [N] (hard bound on commanded forces;
+            the data sheet's maximum exertable force).
         stiffness: guidance spring stiffness [N/m].
         damping: guidance damping on the hand velocity [N·s/m].
         source: where the figures come from (data sheet).
+        continuous_force: the data sheet's continuous exertable force [N], if it gives one.
     """
 
     name: str
@@ -61,6 +64,17 @@ class DeviceSpec:
     stiffness: float
     damping: float
     source: str = ""
+    continuous_force: Optional[float] = None
+
+    def __post_init__(self) -> None:
+        lo, hi = _checks.box(self.box_lo, self.box_hi, f"device {self.name}: box")
+        object.__setattr__(self, "box_lo", lo)
+        object.__setattr__(self, "box_hi", hi)
+        object.__setattr__(self, "max_force", _checks.positive(self.max_force, f"device {self.name}: max_force"))
+        object.__setattr__(self, "stiffness", _checks.positive(self.stiffness, f"device {self.name}: stiffness", allow_zero=True))
+        object.__setattr__(self, "damping", _checks.positive(self.damping, f"device {self.name}: damping", allow_zero=True))
+        if self.continuous_force is not None:
+            object.__setattr__(self, "continuous_force", _checks.positive(self.continuous_force, f"device {self.name}: continuous_force"))
 
     @property
     def centre(self) -> np.ndarray:

@@ -1,0 +1,352 @@
+"""The YAML scene schema: parse a ``yaml.safe_load`` result into a validated :class:`Scene`.
+
+Every error is an ``InputError`` whose message starts with the full field path
+(``obstacles[2].pose``), gives the value received and says what is allowed. The schema
+itself is documented in ``docs/scene-format.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any, Optional
+
+import numpy as np
+import pinocchio as pin
+
+from teleresync.errors import InputError, UnknownNameError
+from teleresync.mapping.camera import Camera
+from teleresync.scenes.devices import device_preset, device_presets
+from teleresync.scenes.model import DeviceSpec, Obstacle, Scene, Waypoint
+from teleresync.scenes.robots import load_robot
+
+#: A quaternion in a file must have a norm within this of 1; it is then normalised.
+QUAT_TOL = 1e-3
+
+TOP_KEYS = {
+    "required": ("name", "robot", "cameras", "device", "waypoints"),
+    "optional": ("description", "obstacles", "active_camera", "translation_scale", "rotation_scale"),
+}
+ROBOT_KEYS = ("name", "urdf", "srdf", "tcp_frame", "base", "q_home", "package_dirs", "locked_joints", "acm_samples")
+OBSTACLE_KINDS = {
+    "box": ("size",),
+    "cylinder": ("radius", "length"),
+    "sphere": ("radius",),
+    "mesh": ("file", "scale"),
+}
+OBSTACLE_COMMON = ("name", "type", "pose", "rgba")
+CAMERA_KEYS = {"required": ("name", "eye", "target"), "optional": ("up", "fov_y_deg", "width", "height")}
+DEVICE_FIELDS = ("name", "box_lo", "box_hi", "max_force", "stiffness", "damping", "source", "continuous_force")
+WAYPOINT_KEYS = ("name", "q", "tcp")
+
+
+# ----------------------------------------------------------------------------- primitives
+
+
+def _show(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _mapping(value: Any, path: str, required: tuple[str, ...] = (), optional: tuple[str, ...] = ()) -> Mapping:
+    """``value`` as a mapping with string keys, no unknown and no missing key."""
+    if not isinstance(value, Mapping):
+        raise InputError(f"{path}: expected a mapping with keys {', '.join(required + optional)}, got {_show(value)}")
+    allowed = set(required) | set(optional)
+    for key in value:
+        if not isinstance(key, str) or key not in allowed:
+            raise InputError(f"{path}: unknown key {key!r}; allowed keys: {', '.join(sorted(allowed))}")
+    for key in required:
+        if key not in value:
+            raise InputError(f"{_join(path, key)}: missing required field (required: {', '.join(required)})")
+    return value
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _string(value: Any, path: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f"{path}: expected a non-empty string, got {_show(value)}")
+    return value
+
+
+def _number(value: Any, path: str, *, positive: bool = False, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
+        raise InputError(f"{path}: expected a finite number, got {_show(value)}")
+    if positive and (value < 0 or (value == 0 and not allow_zero)):
+        raise InputError(f"{path}: got {value!r}; allowed: a number {'>=' if allow_zero else '>'} 0")
+    return float(value)
+
+
+def _integer(value: Any, path: str, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+        raise InputError(f"{path}: expected an integer >= {minimum}, got {_show(value)}")
+    return int(value)
+
+
+def _vector(value: Any, path: str, n: Optional[int] = None, *, positive: bool = False) -> np.ndarray:
+    """A list of ``n`` finite numbers (any length if ``n`` is None)."""
+    want = f"a list of {n} numbers" if n is not None else "a list of numbers"
+    if not isinstance(value, (list, tuple)):
+        raise InputError(f"{path}: expected {want}, got {_show(value)}")
+    if n is not None and len(value) != n:
+        raise InputError(f"{path}: expected {want}, got {len(value)} value(s): {_show(value)}")
+    return np.array([_number(v, f"{path}[{i}]", positive=positive) for i, v in enumerate(value)], float)
+
+
+def _list(value: Any, path: str, min_len: int = 0) -> list:
+    if not isinstance(value, list):
+        raise InputError(f"{path}: expected a list, got {_show(value)}")
+    if len(value) < min_len:
+        raise InputError(f"{path}: expected at least {min_len} item(s), got {len(value)}")
+    return value
+
+
+def parse_pose(value: Any, path: str) -> pin.SE3:
+    """A pose: ``[x, y, z, qx, qy, qz, qw]`` (metres; ROS quaternion order, unit within ``QUAT_TOL``)
+    or ``{xyz: [x, y, z], rpy: [r, p, y]}`` (radians) or ``{xyz: ..., rpy_deg: ...}`` (degrees),
+    roll-pitch-yaw as ``R = Rz(y) Ry(p) Rx(r)``."""
+    if isinstance(value, Mapping):
+        m = _mapping(value, path, ("xyz",), ("rpy", "rpy_deg"))
+        if "rpy" in m and "rpy_deg" in m:
+            raise InputError(f"{path}: give either rpy (radians) or rpy_deg (degrees), not both")
+        p = _vector(m["xyz"], f"{path}.xyz", 3)
+        if "rpy" in m:
+            rpy = _vector(m["rpy"], f"{path}.rpy", 3)
+        elif "rpy_deg" in m:
+            rpy = np.deg2rad(_vector(m["rpy_deg"], f"{path}.rpy_deg", 3))
+        else:
+            rpy = np.zeros(3)
+        return pin.SE3(pin.rpy.rpyToMatrix(*rpy), p)
+    if not isinstance(value, (list, tuple)) or len(value) != 7:
+        raise InputError(
+            f"{path}: expected a pose [x, y, z, qx, qy, qz, qw] (7 numbers) or {{xyz: [...], rpy: [...]}}, got {_show(value)}"
+        )
+    arr = _vector(value, path, 7)
+    norm = float(np.linalg.norm(arr[3:]))
+    if abs(norm - 1.0) > QUAT_TOL:
+        raise InputError(
+            f"{path}: quaternion [qx, qy, qz, qw] = {arr[3:].tolist()} has norm {norm:.6f}; allowed: a unit quaternion (norm 1 within {QUAT_TOL:g})"
+        )
+    arr[3:] /= norm
+    return pin.XYZQUATToSE3(arr)
+
+
+def _file(value: Any, path: str, base_dir: Optional[Path]) -> Path:
+    """A file path (relative to ``base_dir``, the YAML's folder) that must exist."""
+    p = Path(_string(value, path)).expanduser()
+    if not p.is_absolute() and base_dir is not None:
+        p = base_dir / p
+    if not p.is_file():
+        raise InputError(f"{path}: file {str(p)!r} does not exist (relative paths are resolved from {str(base_dir)!r})")
+    return p
+
+
+# ----------------------------------------------------------------------------- sections
+
+
+def _obstacle(value: Any, path: str, base_dir: Optional[Path]) -> Obstacle:
+    if not isinstance(value, Mapping):
+        raise InputError(f"{path}: expected a mapping with keys {', '.join(OBSTACLE_COMMON)} and the shape's fields, got {_show(value)}")
+    kind = value.get("type")
+    if kind not in OBSTACLE_KINDS:
+        if "type" not in value:
+            raise InputError(f"{path}.type: missing required field; allowed: {', '.join(OBSTACLE_KINDS)}")
+        raise UnknownNameError(f"{path}.type", kind, OBSTACLE_KINDS)
+    fields = OBSTACLE_KINDS[kind]
+    optional = ("pose", "rgba") + (("scale",) if kind == "mesh" else ())
+    required = ("name", "type") + tuple(f for f in fields if f not in optional)
+    m = _mapping(value, path, required, optional)
+    name = _string(m["name"], f"{path}.name")
+    T = parse_pose(m["pose"], f"{path}.pose") if "pose" in m else pin.SE3.Identity()
+    rgba = (0.6, 0.6, 0.6, 1.0)
+    if "rgba" in m:
+        c = _vector(m["rgba"], f"{path}.rgba", 4)
+        if np.any(c < 0) or np.any(c > 1):
+            raise InputError(f"{path}.rgba: got {c.tolist()}; allowed: 4 numbers in [0, 1]")
+        rgba = tuple(float(x) for x in c)
+    mesh_path = None
+    if kind == "box":
+        size = _vector(m["size"], f"{path}.size", 3, positive=True)
+    elif kind == "cylinder":
+        size = np.array([_number(m["radius"], f"{path}.radius", positive=True), _number(m["length"], f"{path}.length", positive=True)])
+    elif kind == "sphere":
+        size = np.array([_number(m["radius"], f"{path}.radius", positive=True)])
+    else:
+        mesh_path = _file(m["file"], f"{path}.file", base_dir).resolve()
+        scale = m.get("scale", 1.0)
+        if isinstance(scale, (list, tuple)):
+            size = _vector(scale, f"{path}.scale", 3, positive=True)
+        else:
+            size = np.full(3, _number(scale, f"{path}.scale", positive=True))
+        _check_mesh(mesh_path, f"{path}.file")
+    return Obstacle(name=name, kind=kind, size=size, T_w_obj=T, mesh_path=mesh_path, rgba=rgba)
+
+
+def _check_mesh(path: Path, field: str) -> None:
+    """The file loads with trimesh as a triangle mesh with at least one face."""
+    import trimesh
+
+    try:
+        mesh = trimesh.load(str(path), force="mesh")
+    except Exception as exc:  # trimesh raises many exception types for bad files
+        raise InputError(f"{field}: trimesh cannot load {str(path)!r}: {exc}") from exc
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        raise InputError(f"{field}: {str(path)!r} holds no triangles; allowed: a triangle mesh file (STL, OBJ, PLY, ...)")
+
+
+def _camera(value: Any, path: str) -> Camera:
+    m = _mapping(value, path, CAMERA_KEYS["required"], CAMERA_KEYS["optional"])
+    name = _string(m["name"], f"{path}.name")
+    eye = _vector(m["eye"], f"{path}.eye", 3)
+    target = _vector(m["target"], f"{path}.target", 3)
+    up = _vector(m.get("up", [0.0, 0.0, 1.0]), f"{path}.up", 3)
+    fov_deg = _number(m.get("fov_y_deg", 60.0), f"{path}.fov_y_deg", positive=True)
+    if not 0.0 < fov_deg < 180.0:
+        raise InputError(f"{path}.fov_y_deg: got {fov_deg!r}; allowed: a number in (0, 180) degrees")
+    width = _integer(m.get("width", 640), f"{path}.width")
+    height = _integer(m.get("height", 480), f"{path}.height")
+    try:
+        return Camera(name=name, eye=eye, target=target, up=up, fov_y=float(np.deg2rad(fov_deg)), width=width, height=height)
+    except InputError as exc:  # eye == target, up parallel to the view: name the camera entry
+        raise InputError(f"{path}: {exc}") from exc
+
+
+def _device(value: Any, path: str) -> DeviceSpec:
+    """A preset name, ``{preset: name, <overrides>}``, or a full spec."""
+    if isinstance(value, str):
+        if value not in device_presets():
+            raise UnknownNameError(path, value, device_presets())
+        return device_preset(value)
+    if not isinstance(value, Mapping):
+        raise InputError(f"{path}: expected a preset name ({', '.join(device_presets())}) or a mapping, got {_show(value)}")
+    if "preset" in value:
+        m = _mapping(value, path, ("preset",), DEVICE_FIELDS)
+        preset = m["preset"]
+        if not isinstance(preset, str) or preset not in device_presets():
+            raise UnknownNameError(f"{path}.preset", preset, device_presets())
+        base = device_preset(preset)
+        fields = {f: getattr(base, f) for f in DEVICE_FIELDS}
+    else:
+        m = _mapping(value, path, ("name", "box_lo", "box_hi", "max_force", "stiffness", "damping"), ("source", "continuous_force"))
+        fields = {"source": "", "continuous_force": None}
+    for key in DEVICE_FIELDS:
+        if key not in m:
+            continue
+        f = f"{path}.{key}"
+        if key in ("name", "source"):
+            fields[key] = _string(m[key], f) if key == "name" else str(m[key])
+        elif key in ("box_lo", "box_hi"):
+            fields[key] = _vector(m[key], f, 3)
+        else:
+            fields[key] = _number(m[key], f, positive=True, allow_zero=key in ("stiffness", "damping"))
+    if np.any(np.asarray(fields["box_lo"]) >= np.asarray(fields["box_hi"])):
+        raise InputError(f"{path}: box_lo must be < box_hi on every axis, got box_lo={np.round(fields['box_lo'], 4).tolist()}, box_hi={np.round(fields['box_hi'], 4).tolist()}")
+    return DeviceSpec(**fields)
+
+
+def _waypoint(value: Any, path: str) -> tuple[str, Optional[np.ndarray], Optional[pin.SE3]]:
+    m = _mapping(value, path, ("name",), ("q", "tcp"))
+    name = _string(m["name"], f"{path}.name")
+    if ("q" in m) == ("tcp" in m):
+        raise InputError(f"{path}: give exactly one of q (joint configuration [rad]) or tcp (a pose), got {'both' if 'q' in m else 'neither'}")
+    if "q" in m:
+        return name, _vector(m["q"], f"{path}.q"), None
+    return name, None, parse_pose(m["tcp"], f"{path}.tcp")
+
+
+def _unique(names: list[str], path: str) -> None:
+    seen: set[str] = set()
+    for i, n in enumerate(names):
+        if n in seen:
+            raise InputError(f"{path}[{i}].name: duplicate name {n!r}; names must be unique")
+        seen.add(n)
+
+
+# ----------------------------------------------------------------------------- scene
+
+
+def parse_scene(data: Any, base_dir: Optional[Path] = None, source: str = "", acm_samples: Optional[int] = None) -> Scene:
+    """Build a :class:`Scene` from the ``yaml.safe_load`` result ``data``.
+
+    Args:
+        data: the parsed YAML document (a mapping).
+        base_dir: folder that relative file paths (URDF, SRDF, meshes) are resolved from.
+        source: recorded as ``Scene.source`` (the built-in name or the YAML path).
+        acm_samples: overrides ``robot.acm_samples`` (tests use fewer samples).
+    """
+    top = _mapping(data, "", TOP_KEYS["required"], TOP_KEYS["optional"])
+    name = _string(top["name"], "name")
+    description = str(top.get("description", ""))
+
+    # Everything cheap is checked before the robot (and perhaps its ACM) is loaded.
+    obstacles = tuple(_obstacle(o, f"obstacles[{i}]", base_dir) for i, o in enumerate(_list(top.get("obstacles", []), "obstacles")))
+    _unique([o.name for o in obstacles], "obstacles")
+    cam_list = [_camera(c, f"cameras[{i}]") for i, c in enumerate(_list(top["cameras"], "cameras", 1))]
+    _unique([c.name for c in cam_list], "cameras")
+    cameras = {c.name: c for c in cam_list}
+    active = top.get("active_camera", cam_list[0].name)
+    if not isinstance(active, str) or active not in cameras:
+        raise UnknownNameError("active_camera", active, cameras)
+    device = _device(top["device"], "device")
+    raw_wps = [_waypoint(w, f"waypoints[{i}]") for i, w in enumerate(_list(top["waypoints"], "waypoints", 2))]
+    _unique([w[0] for w in raw_wps], "waypoints")
+    t_scale = _number(top.get("translation_scale", 1.0), "translation_scale", positive=True)
+    r_scale = _number(top.get("rotation_scale", 1.0), "rotation_scale", positive=True)
+
+    robot = _robot(top["robot"], "robot", base_dir, acm_samples)
+    waypoints = []
+    for i, (wname, q, T) in enumerate(raw_wps):
+        if q is not None and q.shape != (robot.model.nq,):
+            raise InputError(f"waypoints[{i}].q: expected a list of {robot.model.nq} numbers (robot {robot.name} has nq = {robot.model.nq}), got {q.shape[0]}")
+        waypoints.append(Waypoint(name=wname, q=q, T_w_tcp=T))
+
+    return Scene(
+        name=name,
+        robot=robot,
+        obstacles=obstacles,
+        cameras=cameras,
+        active_camera=active,
+        device=device,
+        waypoints=tuple(waypoints),
+        translation_scale=t_scale,
+        rotation_scale=r_scale,
+        source=source,
+        extra={"description": description},
+    )
+
+
+def _robot(value: Any, path: str, base_dir: Optional[Path], acm_samples: Optional[int]):
+    m = _mapping(value, path, (), ROBOT_KEYS)
+    if ("name" in m) == ("urdf" in m):
+        raise InputError(f"{path}: give exactly one of name (an example-robot-data robot) or urdf (a URDF file path)")
+    if "name" in m:
+        which: str | Path = _string(m["name"], f"{path}.name")
+        if "/" in which or which.endswith(".urdf"):
+            raise InputError(f"{path}.name: {which!r} looks like a path; use robot.urdf for URDF files")
+    else:
+        which = _file(m["urdf"], f"{path}.urdf", base_dir)
+    srdf = _file(m["srdf"], f"{path}.srdf", base_dir) if "srdf" in m else None
+    tcp = _string(m["tcp_frame"], f"{path}.tcp_frame") if "tcp_frame" in m else None
+    base = parse_pose(m["base"], f"{path}.base") if "base" in m else None
+    q_home = _vector(m["q_home"], f"{path}.q_home") if "q_home" in m else None
+    dirs = []
+    for i, d in enumerate(_list(m.get("package_dirs", []), f"{path}.package_dirs")):
+        p = Path(_string(d, f"{path}.package_dirs[{i}]")).expanduser()
+        dirs.append(p if p.is_absolute() or base_dir is None else base_dir / p)
+    locked = None
+    if "locked_joints" in m:
+        lj = m["locked_joints"]
+        if not isinstance(lj, Mapping):
+            raise InputError(f"{path}.locked_joints: expected a mapping joint name -> value, got {_show(lj)}")
+        locked = {_string(k, f"{path}.locked_joints"): _number(v, f"{path}.locked_joints.{k}") for k, v in lj.items()}
+    samples = acm_samples if acm_samples is not None else (_integer(m["acm_samples"], f"{path}.acm_samples") if "acm_samples" in m else None)
+    try:
+        return load_robot(
+            which, srdf=srdf, tcp_frame=tcp, T_w_base=base, package_dirs=dirs, q_home=q_home, locked_joints=locked, acm_samples=samples
+        )
+    except UnknownNameError as exc:
+        field = exc.field if exc.field.startswith("robot") else f"{path}.{exc.field}"
+        raise UnknownNameError(field if field != "robot" else f"{path}.name", exc.value, exc.valid) from exc
