@@ -63,7 +63,114 @@ def scenes_cmd() -> None:
     console.print("* active camera at start", style="dim")
 
 
+@app.command("plan")
+def plan_cmd(
+    scene: str = typer.Option(..., "--scene", help="A built-in scene name or a scene YAML path."),
+    out: Path = typer.Option(..., "--out", help="Output path.json."),
+    planner: str = typer.Option("RRTConnect", "--planner", help="OMPL planner: RRTConnect, RRTstar, PRM, BITstar, KPIECE1, ..."),
+    time_limit: float = typer.Option(2.0, "--time-limit", help="Planner time budget per segment [s]."),
+    seed: int = typer.Option(0, "--seed", help="Seed (OMPL and IK restarts); the same seed gives the same path."),
+    max_step: float = typer.Option(0.005, "--max-step", help="Largest TCP step between path points [m]."),
+    max_angle: float = typer.Option(0.05, "--max-angle", help="Largest TCP rotation between path points [rad]."),
+    backend: Optional[str] = typer.Option(None, "--backend", help="Collision backend: coal (default) or fcl."),
+) -> None:
+    """Plan the scene's task with OMPL, re-check it densely and write path.json."""
+    from rich.table import Table
+
+    from teleresync.planner import plan_task
+    from teleresync.scenes import load_scene
+
+    s = load_scene(scene)
+    path = plan_task(
+        s, planner=planner, time_limit=time_limit, seed=seed, max_step=max_step, max_angle=max_angle, backend=backend
+    )
+    written = path.save(out)
+    table = Table(title=f"{s.name}: {s.robot.name}, {planner}, seed {seed}, backend {path.backend}")
+    for col in ("segment", "points", "planning time (ms)"):
+        table.add_column(col)
+    for seg in path.segments:
+        table.add_row(f"{seg.start} -> {seg.end}", str(seg.end_index - seg.start_index), f"{seg.planning_time_s * 1e3:.1f}")
+    console.print(table)
+    dc = path.dense_check
+    console.print(
+        f"{len(path.segments)} segments, total time {path.planning_time_s:.3f} s, TCP path length {path.length_m:.3f} m, "
+        f"{len(path)} TCP points (<= {max_step * 1e3:g} mm, <= {max_angle:g} rad apart)"
+    )
+    console.print(
+        f"dense re-check: collision-free, {dc['states_checked']} states "
+        f"(<= {dc['max_tcp_step_m'] * 1e3:g} mm TCP, <= {dc['max_joint_step_rad']:g} rad per joint)"
+    )
+    console.print(f"wrote {written}")
+
+
 # ---------------------------------------------------------------- resync (issue 4)
+
+
+@app.command("resync")
+def resync_cmd(
+    scene: str = typer.Option("pick_place", "--scene", help="Built-in scene name or YAML file."),
+    path: Optional[Path] = typer.Option(None, "--path", help="path.json from `teleresync plan` (default: plan now)."),
+    camera: Optional[str] = typer.Option(None, "--camera", help="Active camera (default: the scene's)."),
+    scale: Optional[float] = typer.Option(None, "--scale", help="Translational scale S_t (default: the scene's)."),
+    scales: Optional[str] = typer.Option(None, "--scales", help="Comma-separated candidate scales to rank, e.g. 1,2,4."),
+    json_out: Optional[Path] = typer.Option(None, "--json", help="Write the cover and ranking to this JSON file (atomically)."),
+    seed: int = typer.Option(0, "--seed", help="Planner seed when planning (no --path)."),
+) -> None:
+    """Cover the planned TCP path with avatar workspaces (Algorithm 1) and rank cameras × scales."""
+    import json
+    import os
+    import tempfile
+
+    from rich.table import Table
+
+    from teleresync.guidance.report import resync_report
+    from teleresync.planner import load_path, plan_task
+    from teleresync.scenes import load_scene
+
+    sc = load_scene(scene)
+    cand = None
+    if scales is not None:
+        try:
+            cand = [float(x) for x in scales.split(",") if x.strip()]
+        except ValueError as exc:
+            raise InputError(f"--scales: expected comma-separated numbers, got {scales!r}") from exc
+    if path is not None:
+        planned = load_path(path)
+    else:
+        with console.status("planning the task (no --path given)..."):
+            planned = plan_task(sc, seed=seed)
+    rep = resync_report(sc, planned.points_w, camera=camera, scale=scale, scales=cand)
+
+    t = Table(title=f"avatar workspaces: scene {rep['scene']}, camera {rep['camera']}, S_t = {rep['scale']:g}, {rep['n_points']} path points")
+    for col in ("#", "first", "last", "centre_w [m]", "HIP_new in h [mm]"):
+        t.add_column(col, justify="right")
+    for k, w in enumerate(rep["workspaces"]):
+        c, h = w["centre_w"], w["hip_new_h_mm"]
+        t.add_row(str(k), str(w["first"]), str(w["last"]), f"({c[0]:+.3f}, {c[1]:+.3f}, {c[2]:+.3f})", f"({h[0]:+.1f}, {h[1]:+.1f}, {h[2]:+.1f})")
+    console.print(t)
+    console.print(f"total re-synchronizations: {rep['resyncs']}")
+    r = Table(title="camera × scale ranking (fewest re-syncs, then finest scale)")
+    for col in ("camera", "S_t [mm/mm]", "re-syncs", "avatar box [mm]"):
+        r.add_column(col, justify="right")
+    for row in rep["ranking"]:
+        ext = "x".join(f"{1e3 * e:.0f}" for e in row["avatar_extent_m"])
+        r.add_row(row["camera"], f"{row['scale']:g}", str(row["resyncs"]) if row["feasible"] else "infeasible (densify)", ext)
+    console.print(r)
+    if json_out is not None:
+        json_out = Path(json_out)
+        folder = json_out.parent if str(json_out.parent) else Path(".")
+        if not folder.is_dir():
+            raise InputError(f"--json: folder {str(folder)!r} does not exist")
+        fd, tmp = tempfile.mkstemp(prefix=f".{json_out.name}.", suffix=".tmp", dir=folder)
+        try:
+            with os.fdopen(fd, "w") as fh:
+                json.dump(rep, fh, indent=2)
+            os.replace(tmp, json_out)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+        console.print(f"wrote {json_out}")
 
 
 # ---------------------------------------------------------------- simulate (issue 5)

@@ -8,7 +8,8 @@ densely.
 
 Repeatability: OMPL's random generator is global. Each query seeds it (``ompl.util.RNG.setSeed``)
 right before the planner and the path simplifier are created, and simplification runs a fixed
-amount of work (``PathSimplifier.simplifyMax``, not a time budget). The optimizing planners
+amount of work (``PathSimplifier`` vertex reduction and partial shortcutting, not a time
+budget; B-spline smoothing is left out, it costs more than the planning itself here). The optimizing planners
 (RRTstar, PRM, BITstar) get a path-length objective whose cost threshold (``COST_THRESHOLD``,
 finite but huge) any solution satisfies, so they return at their first solution instead of
 using the whole time limit. With a deterministic validity checker, the same seed then gives
@@ -101,7 +102,7 @@ def plan_query(
         planner: one of :data:`PLANNERS`.
         time_limit: planner time budget [s] (> 0).
         seed: OMPL seed (integer >= 0).
-        simplify: run ``PathSimplifier.simplifyMax`` on the solution.
+        simplify: shorten the solution with OMPL's ``PathSimplifier`` (reduce vertices, partial shortcuts).
         check_step: OMPL's discrete motion-check spacing [rad, joint-space norm] (> 0).
         what: name of the query in error messages (e.g. "segment 2 (grasp -> lift)").
 
@@ -168,9 +169,12 @@ def plan_query(
         )
     path = ss.getSolutionPath()
     t1 = time.perf_counter()
-    if simplify:
+    if simplify and path.getStateCount() > 2:
         simplifier = ss.getPathSimplifier()
-        simplifier.simplifyMax(path)
+        simplifier.reduceVertices(path)
+        simplifier.partialShortcutPath(path)
+        simplifier.reduceVertices(path)
+        simplifier.collapseCloseVertices(path)
     t_simp = time.perf_counter() - t1
     out = np.array([_state_to_array(path.getState(k), nq) for k in range(path.getStateCount())])
     out[0], out[-1] = q_start, q_goal
