@@ -142,7 +142,7 @@ def resync_cmd(
     rep = resync_report(sc, planned.points_w, camera=camera, scale=scale, scales=cand)
 
     t = Table(title=f"avatar workspaces: scene {rep['scene']}, camera {rep['camera']}, S_t = {rep['scale']:g}, {rep['n_points']} path points")
-    for col in ("#", "first", "last", "centre_w [m]", "HIP_new in h [mm]"):
+    for col in ("#", "first", "last", "centre_w (m)", "HIP_new in h (mm)"):
         t.add_column(col, justify="right")
     for k, w in enumerate(rep["workspaces"]):
         c, h = w["centre_w"], w["hip_new_h_mm"]
@@ -150,7 +150,7 @@ def resync_cmd(
     console.print(t)
     console.print(f"total re-synchronizations: {rep['resyncs']}")
     r = Table(title="camera × scale ranking (fewest re-syncs, then finest scale)")
-    for col in ("camera", "S_t [mm/mm]", "re-syncs", "avatar box [mm]"):
+    for col in ("camera", "S_t (mm per mm)", "re-syncs", "avatar box (mm)"):
         r.add_column(col, justify="right")
     for row in rep["ranking"]:
         ext = "x".join(f"{1e3 * e:.0f}" for e in row["avatar_extent_m"])
