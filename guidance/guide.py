@@ -8,13 +8,15 @@
   step; CHAI3D ramps its forces the same way), and a **fade-out** over ``fall_time`` when the
   user re-couples ("the guiding force disappears as soon as teleoperation resumes");
 - a **rate limit**: the commanded force changes by at most ``max_step`` newtons per tick
-  (``period`` = 1 ms by default), whatever happens: switch-on/off, target jumps, faults;
+  (``period`` = 1 ms by default) on switch-on/off, target jumps and hand motion; the one
+  exception is a numerical fault, which drops the force to zero at once (below);
 - a **hard bound**: ``|F| <= min(options.max_force, device_max_force)`` always.
 
-A NaN/infinite sample is a numerical fault: it never becomes a force. The force it would have
-produced is replaced by zero, so the commanded force decays to zero at the rate limit (at most
-``bound / max_step`` ticks, 100 ms with the defaults), the velocity estimate restarts, and
-the fault is counted (``faults``) and logged once per episode.
+A NaN/infinite sample is a numerical fault: it never becomes a force. The commanded force is
+zero from that tick on (as ``CONVENTIONS.md`` requires: a force computed from a position we no
+longer know is not safe to keep pushing, and releasing a haptic device is passive), the
+velocity estimate restarts, the fault is counted (``faults``) and logged once per episode, and
+when finite samples return the force ramps back at the rate limit.
 """
 
 from __future__ import annotations
@@ -130,7 +132,8 @@ class Guide:
             v_h_hip: optional (3,) HIP velocity in ``h`` [m/s]; estimated when omitted.
             p_w_tcp: (3,) TCP in the world [m]; required in path mode.
         Returns:
-            A copy of the commanded force: ``|F| <= bound`` and ``|F - F_prev| <= max_step``.
+            A copy of the commanded force: ``|F| <= bound``, and ``|F - F_prev| <= max_step``
+            except on a fault tick, where ``F = 0``.
         """
         o = self.options
         p = _vec3(p_h_hip, "p_h_hip")
@@ -163,11 +166,12 @@ class Guide:
         else:
             self.faults += 1
             if not self._in_fault:
-                log.warning("guide: non-finite sample (p_h_hip=%s, v_h_hip=%s); force decays to zero", p, v_in)
+                log.warning("guide: non-finite sample (p_h_hip=%s, v_h_hip=%s); force set to zero", p, v_in)
             self._in_fault = True
             self._p_prev = None
             self._v = np.zeros(3)
-            raw = np.zeros(3)
+            self.force = np.zeros(3)
+            return self.force.copy()
         delta = raw - self.force
         dn = float(np.linalg.norm(delta))
         if dn > o.max_step:

@@ -74,7 +74,8 @@ event = st.one_of(
     st.integers(0, 2**32 - 1),
 )
 def test_guide_never_exceeds_bound_nor_steps(events, k, b, fmax, max_step, rise, device_max, seed):
-    """Whatever the parameters and events, |F| <= device bound and |ΔF| <= max_step every tick."""
+    """Whatever the parameters and events, |F| <= device bound and |ΔF| <= max_step every tick
+    (a fault tick drops the force to exactly zero instead)."""
     rng = np.random.default_rng(seed)
     opts = GuideOptions(stiffness=k, damping=b, max_force=fmax, max_step=max_step, rise_time=rise, fall_time=rise / 2)
     g = Guide(opts, device_max_force=device_max)
@@ -87,7 +88,10 @@ def test_guide_never_exceeds_bound_nor_steps(events, k, b, fmax, max_step, rise,
         f = g.update(sample, v_h_hip=v)
         assert np.all(np.isfinite(f))
         assert np.linalg.norm(f) <= bound * (1 + 1e-12) + 1e-15
-        assert np.linalg.norm(f - prev) <= max_step * (1 + 1e-9) + 1e-15
+        if np.all(np.isfinite(sample)):
+            assert np.linalg.norm(f - prev) <= max_step * (1 + 1e-9) + 1e-15
+        else:  # a fault never becomes a force: zero at once
+            np.testing.assert_array_equal(f, np.zeros(3))
         prev = f
 
     for ev in events:
@@ -132,15 +136,16 @@ def test_device_bound_wins_over_options():
     np.testing.assert_allclose(np.linalg.norm(f), 3.3, rtol=1e-12)
 
 
-def test_nan_decays_to_zero_and_is_counted():
+def test_nan_gives_zero_force_at_once_then_ramps_back():
     g = Guide(GuideOptions(stiffness=100.0, max_force=2.0, max_step=0.02, rise_time=0.001, damping=0.0))
     g.engage(np.array([1.0, 0, 0]))
     for _ in range(200):
         g.update(np.zeros(3))
     assert np.isclose(np.linalg.norm(g.force), 2.0)
-    out = [np.linalg.norm(g.update(np.array([np.nan, 0, 0]))) for _ in range(101)]
-    assert out[-1] == 0.0 and g.faults == 101
-    assert all(b <= a for a, b in zip(out, out[1:]))
+    out = [np.linalg.norm(g.update(np.array([np.nan, 0, 0]))) for _ in range(5)]
+    assert out == [0.0] * 5 and g.faults == 5
+    back = [np.linalg.norm(g.update(np.zeros(3))) for _ in range(3)]
+    np.testing.assert_allclose(back, [0.02, 0.04, 0.06], rtol=1e-9)  # rate-limited return
 
 
 def test_damping_opposes_motion():
@@ -189,7 +194,11 @@ def test_path_guide_bounds(seed, toggle):
         if i % 41 == 0:
             tcp[0] = np.nan
         f = g.update(rng.normal(0, 0.05, 3), p_w_tcp=tcp)
-        assert np.linalg.norm(f) <= 3.3 + 1e-12 and np.linalg.norm(f - prev) <= 0.05 + 1e-12
+        assert np.linalg.norm(f) <= 3.3 + 1e-12
+        if np.isfinite(tcp).all():
+            assert np.linalg.norm(f - prev) <= 0.05 + 1e-12
+        else:
+            np.testing.assert_array_equal(f, np.zeros(3))  # a fault gives zero force at once
         prev = f
     with pytest.raises(InputError, match="p_w_tcp"):
         g.follow_path(path, R, 1.0)
