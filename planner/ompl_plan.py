@@ -36,6 +36,10 @@ log = logging.getLogger(__name__)
 PLANNERS = ("RRTConnect", "RRTstar", "PRM", "BITstar", "KPIECE1", "BKPIECE1", "RRT")
 DEFAULT_PLANNER = "RRTConnect"
 OPTIMIZING = frozenset({"RRTstar", "PRM", "BITstar"})
+# Single-tree RRTs with OMPL's default range (20 % of the ~29 rad extent of a UR's joint space)
+# took seconds on a wall detour; 0.5 rad made most queries take ~10 ms (measured here).
+SHORT_RANGE = frozenset({"RRT", "RRTstar"})
+SINGLE_TREE_RANGE = 0.5  # rad, joint-space extension length of RRT and RRTstar
 COST_THRESHOLD = 1.0e9  # path length [rad]; any solution satisfies it, so optimizing planners stop early
 
 ou.setLogLevel(ou.LOG_WARN)
@@ -142,7 +146,10 @@ def plan_query(
     ss.setStateValidityChecker(is_valid)
     si = ss.getSpaceInformation()
     si.setStateValidityCheckingResolution(min(1.0, check_step / space.getMaximumExtent()))
-    ss.setPlanner(getattr(og, planner)(si))
+    algo = getattr(og, planner)(si)
+    if planner in SHORT_RANGE:
+        algo.setRange(SINGLE_TREE_RANGE)
+    ss.setPlanner(algo)
     start, goal = space.allocState(), space.allocState()
     for i in range(nq):
         start[i] = float(q_start[i])

@@ -3,8 +3,9 @@
 :func:`plan_task` is the library entry point (``teleresync.planner.plan_task``). The returned
 path is never in collision: after planning, every edge of the final joint path is re-checked at
 ≤ ``DENSE_TCP_STEP`` of TCP travel and ≤ ``DENSE_JOINT_STEP`` per joint between checked states
-(:func:`dense_recheck`). A segment whose dense check fails is re-planned once with a 5× finer
-OMPL motion-check resolution; if it still fails, ``PlanningError`` names the segment and bodies.
+(:func:`dense_recheck`). A segment whose dense check fails is re-planned with a 5× finer OMPL motion-check
+resolution, then with half the dense joint step; if it still fails, ``PlanningError`` names the
+segment and the bodies.
 """
 
 from __future__ import annotations
@@ -195,8 +196,8 @@ def plan_task(
     n_states = 0
     for k in range(len(qs) - 1):
         what = f"segment {k} ({names[k]!r} -> {names[k + 1]!r})"
-        step = check_step
-        for attempt in range(2):
+        steps = (check_step, check_step / 5, min(check_step / 5, DENSE_JOINT_STEP / 2))
+        for attempt, step in enumerate(steps):
             res = plan_query(
                 world, qs[k], qs[k + 1], planner=planner, time_limit=time_limit, seed=int(seed) + k,
                 simplify=simplify, check_step=step, what=what,
@@ -206,9 +207,8 @@ def plan_task(
             n_states += check.states_checked
             if check.collision_free:
                 break
-            if attempt == 0:
-                log.info("%s: dense re-check found %s; re-planning with check_step %.4f", what, check.pairs, step / 5)
-                step = check_step / 5
+            if attempt + 1 < len(steps):
+                log.info("%s: dense re-check found %s; re-planning with check_step %.4f", what, check.pairs, steps[attempt + 1])
         if not check.collision_free:
             raise PlanningError(
                 f"{what}: the planned path collides under the dense re-check "
