@@ -4,9 +4,12 @@ One small interface (:class:`CollisionWorld`), two backends:
 
 * ``"coal"`` (default): Pinocchio's own ``GeometryModel``/``GeometryData`` with the obstacles
   added as geometry objects attached to the universe, and the robot–obstacle pairs added to the
-  self-collision pairs. A check is ``pin.computeCollisions(..., stop_at_first_collision=True)``
-  over that pair list. Measured faster than both python-fcl and coal's broadphase manager on
-  UR10 in ``pick_place`` (see ``benchmarks/bench_collision.py``), hence the default.
+  self-collision pairs. A check runs coal's dynamic AABB-tree broadphase through
+  ``pin.BroadPhaseManager_DynamicAABBTreeCollisionManager`` (``pin.computeCollisions(model,
+  data, manager, q, stop_at_first_collision=True)``), which honours that pair list. On UR10 in
+  ``pick_place`` it measured about 3x the checks/s of both the plain pair loop
+  (``pin.computeCollisions`` over the pair list) and the python-fcl backend
+  (``benchmarks/bench_collision.py``), hence the default.
 * ``"fcl"``: python-fcl objects (robot meshes loaded with trimesh as ``fcl.BVHModel``, obstacles as
   FCL primitives) in two ``DynamicAABBTreeCollisionManager`` broadphase managers (robot vs
   obstacles), plus the self-collision pairs checked with ``fcl.collide`` pair by pair. Robot
@@ -171,6 +174,9 @@ class CoalWorld(CollisionWorld):
         self.n_self_pairs = n_self
         self._names = self.robot_body_names + [o.name for o in self.obstacles]
         self._obstacle_pair_ids = list(range(n_self, len(gm.collisionPairs)))
+        # coal's dynamic AABB tree through Pinocchio; it honours the pair list (ACM + obstacles)
+        self._bp_data = gm.createData()
+        self._manager = pin.BroadPhaseManager_DynamicAABBTreeCollisionManager(self.model, gm, self._bp_data)
         self._warn_static_contacts()
 
     @staticmethod
@@ -211,10 +217,15 @@ class CoalWorld(CollisionWorld):
 
     def in_collision(self, q) -> bool:
         q = self._q(q)
-        return bool(pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, q, True))
+        return bool(pin.computeCollisions(self.model, self.data, self._manager, q, True))
 
     def in_collision_unchecked(self, q: np.ndarray) -> bool:
         """``in_collision`` without input validation, for hot loops ((nq,) float64 array)."""
+        return bool(pin.computeCollisions(self.model, self.data, self._manager, q, True))
+
+    def in_collision_pairwise(self, q) -> bool:
+        """Same answer as ``in_collision``, by ``pin.computeCollisions`` over the pair list (no broadphase)."""
+        q = self._q(q)
         return bool(pin.computeCollisions(self.model, self.data, self.geom_model, self.geom_data, q, True))
 
     def colliding_pairs(self, q) -> list[tuple[str, str]]:
