@@ -50,12 +50,13 @@ def _show(value: Any) -> str:
 
 def _mapping(value: Any, path: str, required: tuple[str, ...] = (), optional: tuple[str, ...] = ()) -> Mapping:
     """``value`` as a mapping with string keys, no unknown and no missing key."""
+    where = path or "scene"
     if not isinstance(value, Mapping):
-        raise InputError(f"{path}: expected a mapping with keys {', '.join(required + optional)}, got {_show(value)}")
+        raise InputError(f"{where}: expected a mapping with keys {', '.join(required + optional)}, got {_show(value)}")
     allowed = set(required) | set(optional)
     for key in value:
         if not isinstance(key, str) or key not in allowed:
-            raise InputError(f"{path}: unknown key {key!r}; allowed keys: {', '.join(sorted(allowed))}")
+            raise InputError(f"{_join(path, str(key))}: unknown key {key!r} in {where}; allowed keys: {', '.join(sorted(allowed))}")
     for key in required:
         if key not in value:
             raise InputError(f"{_join(path, key)}: missing required field (required: {', '.join(required)})")
