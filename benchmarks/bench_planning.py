@@ -1,0 +1,206 @@
+"""Planning time: the whole ``pick_place`` task and single random UR5 start/goal queries, per
+planner over >= 20 seeds (median, p90), beside pyroboplan (the nearest Python peer) on the same
+UR5 queries in the same run. Writes OMPL's benchmark log format and converts it with OMPL's own
+``ompl_benchmark_statistics.py`` (shipped in the ompl wheel) into an SQLite database that
+Planner Arena (plannerarena.org) loads.
+
+Run:
+    python benchmarks/bench_planning.py [--seeds 20] [--planners RRTConnect,RRTstar,PRM,BITstar,KPIECE1]
+        [--time-limit 5] [--out benchmarks/out]
+
+Peer (optional; skipped with a message when absent). pyroboplan pins pin==4.0.0, so it is never a
+dependency: unpack its wheel and run it against the installed pin, in this benchmark only:
+    pip download pyroboplan==1.3.1 --no-deps -d benchmarks/.peer
+    python -m zipfile -e benchmarks/.peer/pyroboplan-1.3.1-py3-none-any.whl benchmarks/.peer/pyroboplan
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import platform
+import socket
+import subprocess
+import sys
+import time
+from datetime import datetime
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+import ompl
+from teleresync.errors import PlanningError
+from teleresync.planner import make_collision_world, plan_query, plan_task
+from teleresync.scenes import load_robot, load_scene
+from teleresync.scenes.model import Obstacle
+
+HERE = Path(__file__).resolve().parent
+STATUS = "status|Unknown status|Invalid start|Invalid goal|Unrecognized goal type|Timeout|Approximate solution|Exact solution|Crashed|Abort|Infeasible"
+EXACT, TIMEOUT = 6, 4
+
+
+def _box(name, size, xyz):
+    return Obstacle(name, "box", np.array(size, float), pin.SE3(np.eye(3), np.array(xyz, float)))
+
+
+def ur5_cell():
+    """UR5 with a floor, a table and a wall: the query cell shared with the peer."""
+    robot = load_robot("ur5")
+    obstacles = (
+        _box("floor", [4, 4, 0.1], [0, 0, -0.06]),
+        _box("table", [0.5, 0.8, 0.05], [0.55, 0.0, 0.25]),
+        _box("wall", [0.05, 1.2, 1.2], [-0.5, 0.0, 0.6]),
+    )
+    return robot, obstacles
+
+
+def random_queries(world, n, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        qa, qb = rng.uniform(np.maximum(world.robot.q_lo, -np.pi), np.minimum(world.robot.q_hi, np.pi), (2, world.nq))
+        if world.is_valid(qa) and world.is_valid(qb):
+            out.append((qa, qb))
+    return out
+
+
+def stats(t):
+    t = np.asarray(t, float)
+    ok = t[np.isfinite(t)]
+    if len(ok) == 0:
+        return float("nan"), float("nan"), 0
+    return float(np.median(ok)), float(np.percentile(ok, 90)), len(ok)
+
+
+def run_pyroboplan(peer_dir: Path, robot, world, queries, time_limit):
+    """Times of pyroboplan's RRT-Connect on the queries [s] (inf on failure), or None if absent."""
+    if not (peer_dir / "pyroboplan").is_dir():
+        return None
+    sys.path.insert(0, str(peer_dir))
+    from pyroboplan.planning.rrt import RRTPlanner, RRTPlannerOptions
+
+    times = []
+    for k, (qa, qb) in enumerate(queries):
+        opts = RRTPlannerOptions(
+            max_step_size=0.05, rrt_connect=True, bidirectional_rrt=True, max_planning_time=time_limit,
+            rng_seed=k, fast_return=True, goal_biasing_probability=0.15,
+        )
+        planner = RRTPlanner(robot.model, world.geom_model, opts)
+        with contextlib.redirect_stdout(io.StringIO()):  # pyroboplan prints
+            t = time.perf_counter()
+            path = planner.plan(qa, qb)
+            dt = time.perf_counter() - t
+        times.append(dt if path is not None else float("inf"))
+    return times
+
+
+def write_log(path: Path, experiment: str, setup: str, time_limit: float, results: dict, total: float, seed: int):
+    """OMPL benchmark log (the format ompl_benchmark_statistics.py parses)."""
+    lines = [
+        f"OMPL version {getattr(ompl, '__version__', '2.0.1')}",
+        f"Experiment {experiment}",
+        f"Running on {socket.gethostname()}",
+        f"Starting at {datetime.now().strftime('%Y-%m-%d %H:%M:%S')}",
+        "<<<|", setup, "|>>>",
+        "<<<|", platform.processor() or platform.machine(), "|>>>",
+        f"{seed} is the random seed",
+        f"{time_limit} seconds per run",
+        "0 MB per run",
+        f"{len(next(iter(results.values())))} runs per planner",
+        f"{total} seconds spent to collect the data",
+        "1 enum types",
+        STATUS,
+        f"{len(results)} planners",
+    ]
+    for name, runs in results.items():
+        lines += [f"geometric_{name}", "0 common properties", "4 properties for each run",
+                  "time REAL", "solved BOOLEAN", "length REAL", "status ENUM", f"{len(runs)} runs"]
+        for t, length in runs:
+            solved = np.isfinite(t)
+            lines.append(f"{t if solved else 'inf'}; {int(solved)}; {length if solved else 'nan'}; {EXACT if solved else TIMEOUT}; ")
+        lines.append(".")
+    path.write_text("\n".join(lines) + "\n")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", type=int, default=20)
+    ap.add_argument("--planners", default="RRTConnect,RRTstar,PRM,BITstar,KPIECE1")
+    ap.add_argument("--time-limit", type=float, default=5.0)
+    ap.add_argument("--out", type=Path, default=HERE / "out")
+    ap.add_argument("--peer-dir", type=Path, default=HERE / ".peer" / "pyroboplan")
+    args = ap.parse_args()
+    planners = args.planners.split(",")
+    args.out.mkdir(parents=True, exist_ok=True)
+    t_all = time.perf_counter()
+
+    # 1. whole pick_place task
+    scene = load_scene("pick_place")
+    world = make_collision_world(scene)
+    task = {}
+    for name in planners:
+        runs = []
+        for seed in range(args.seeds):
+            try:
+                p = plan_task(scene, planner=name, seed=seed, time_limit=args.time_limit, world=world)
+                runs.append((p.planning_time_s, p.joint_length_rad))
+            except PlanningError:
+                runs.append((float("inf"), float("nan")))
+        task[name] = runs
+    # 2. single random UR5 queries (one query per seed)
+    robot, obstacles = ur5_cell()
+    w5 = make_collision_world(robot, obstacles)
+    queries = random_queries(w5, args.seeds, seed=0)
+    single = {}
+    for name in planners:
+        runs = []
+        for k, (qa, qb) in enumerate(queries):
+            try:
+                r = plan_query(w5, qa, qb, planner=name, seed=k, time_limit=args.time_limit)
+                runs.append((r.planning_time_s + r.simplify_time_s, float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum())))
+            except PlanningError:
+                runs.append((float("inf"), float("nan")))
+        single[name] = runs
+    peer = run_pyroboplan(args.peer_dir, robot, w5, queries, args.time_limit)
+    total = time.perf_counter() - t_all
+
+    print(f"{args.seeds} seeds, time limit {args.time_limit} s per segment/query, collision backend coal")
+    print(f"{'planner':12s} {'task median':>12s} {'task p90':>9s} {'ok':>4s} | {'UR5 query median':>16s} {'p90':>8s} {'ok':>4s}")
+    for name in planners:
+        tm, tp, tn = stats([t for t, _ in task[name]])
+        qm, qp, qn = stats([t for t, _ in single[name]])
+        print(f"{name:12s} {tm * 1e3:10.1f}ms {tp * 1e3:7.1f}ms {tn:4d} | {qm * 1e3:14.1f}ms {qp * 1e3:6.1f}ms {qn:4d}")
+    if peer is None:
+        print(f"pyroboplan: skipped (not found in {args.peer_dir}; see this script's docstring to set it up)")
+    else:
+        pm, pp, pn = stats(peer)
+        om = stats([t for t, _ in single.get("RRTConnect", single[planners[0]])])[0]
+        print(f"pyroboplan RRT-Connect on the same {len(queries)} UR5 queries: median {pm * 1e3:.1f} ms, p90 {pp * 1e3:.1f} ms, "
+              f"{pn} solved; OMPL RRTConnect + coal is {pm / om:.1f}x faster (median)")
+
+    setup = f"teleresync planning benchmark: pick_place task (UR10) and {len(queries)} random UR5 queries; seeds 0..{args.seeds - 1}"
+    log_task = args.out / "pick_place_task.log"
+    log_single = args.out / "ur5_queries.log"
+    write_log(log_task, "teleresync_pick_place_task", setup, args.time_limit, task, total, 0)
+    write_log(log_single, "teleresync_ur5_queries", setup, args.time_limit, single, total, 0)
+    db = args.out / "planning.db"
+    if db.exists():
+        db.unlink()
+    script = Path(ompl.__file__).parent / "ompl_benchmark_statistics.py"
+    cmd = [sys.executable, str(script), str(log_task), str(log_single), "-d", str(db)]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    print(f"OMPL logs: {log_task}, {log_single}")
+    print(f"ompl_benchmark_statistics.py -> {db}: exit {res.returncode}" + ("" if res.returncode == 0 else f"\n{res.stderr[-2000:]}"))
+    if res.returncode == 0:
+        import sqlite3
+
+        with sqlite3.connect(db) as con:
+            n = con.execute("SELECT COUNT(*) FROM runs").fetchone()[0]
+            exps = [r[0] for r in con.execute("SELECT name FROM experiments")]
+        print(f"database: {n} runs in experiments {exps}")
+
+
+if __name__ == "__main__":
+    main()
