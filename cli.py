@@ -179,6 +179,91 @@ def resync_cmd(
 # ---------------------------------------------------------------- view / figures (issue 6)
 
 
+def _scene_and_path(scene: str, path: Optional[Path], seed: int):
+    """Load the scene and its path (plan with ``seed`` when no path file is given); check they match."""
+    from teleresync.planner import load_path, plan_task
+    from teleresync.scenes import load_scene
+    from teleresync.viz import check_path_for_scene
+
+    sc = load_scene(scene)
+    if path is not None:
+        planned = load_path(path)
+        check_path_for_scene(sc, planned, where=str(path))
+    else:
+        with console.status(f"planning {sc.name} (seed {seed}; give --path to reuse a plan)..."):
+            planned = plan_task(sc, seed=seed, time_limit=1.0)
+    return sc, planned
+
+
+@app.command("view")
+def view_cmd(
+    scene: str = typer.Option("pick_place", "--scene", help="Built-in scene name or YAML file."),
+    path: Optional[Path] = typer.Option(None, "--path", help="path.json from `teleresync plan` (default: plan now)."),
+    run: Optional[Path] = typer.Option(None, "--run", help="run.json to animate (scrub it in the Animations panel)."),
+    follower: bool = typer.Option(False, "--follower", help="Animate an exact follower run along the optimal cover (no run.json needed)."),
+    camera: Optional[str] = typer.Option(None, "--camera", help="Look through this camera (default: an overview)."),
+    html: Optional[Path] = typer.Option(None, "--html", help="Write a self-contained static HTML file instead of serving."),
+    port: int = typer.Option(7000, "--port", help="Port of the live view on 127.0.0.1."),
+    seed: int = typer.Option(0, "--seed", help="Planner seed when planning (no --path)."),
+) -> None:
+    """Show the cell, the planned path, the optimal cover, the force field and a run in meshcat."""
+    from teleresync.viz import build_view
+    from teleresync.viz.runlog import check_run_for_scene, follower_run, load_run
+    from teleresync.viz.server import check_port, serve
+
+    if html is None:
+        check_port(port)
+    sc, planned = _scene_and_path(scene, path, seed)
+    if camera is not None:
+        from teleresync._checks import one_of
+
+        one_of(camera, "--camera", sc.cameras)
+    trace = None
+    if run is not None:
+        trace = load_run(run)
+        check_run_for_scene(sc, trace, where=str(run))
+    elif follower:
+        trace = follower_run(sc, planned)
+    rec, info = build_view(sc, planned, run=trace, viewpoint=camera)
+    console.print(
+        f"{info.scene}: {info.n_path_points} path points, {info.n_waypoints} waypoints, {info.n_workspaces} avatar workspaces "
+        f"(camera {info.camera}, S_t = {info.translation_scale:g}), {info.n_arrows} force arrows"
+        + (f", {info.n_frames} animation frames" if info.n_frames else "")
+    )
+    if html is not None:
+        written = rec.save_html(html, title=f"teleresync: {info.scene}")
+        console.print(f"wrote {written} (open it in a browser; no server needed)")
+        return
+    try:
+        serve(rec, port, on_ready=lambda url: console.print(f"meshcat view at {url}  (Ctrl-C to stop)"))
+    except KeyboardInterrupt:
+        pass
+    console.print("view stopped")
+
+
+@app.command("figures")
+def figures_cmd(
+    scene: str = typer.Option("pick_place", "--scene", help="Built-in scene name or YAML file."),
+    out: Path = typer.Option(Path("figures"), "--out", help="Output folder for the PNGs (created if missing)."),
+    path: Optional[Path] = typer.Option(None, "--path", help="path.json from `teleresync plan` (default: plan now)."),
+    results: Optional[Path] = typer.Option(None, "--results", help="JSON from `teleresync simulate --json` for the results chart."),
+    seed: int = typer.Option(0, "--seed", help="Planner seed when planning (no --path)."),
+) -> None:
+    """Draw the paper's Figs. 3-7 (and the simulate results) from real computation, as PNGs."""
+    from rich.table import Table
+
+    from teleresync.viz.figures import all_figures
+
+    sc, planned = _scene_and_path(scene, path, seed)
+    metas = all_figures(sc, planned, out, results=results)
+    t = Table(title=f"figures of {sc.name} in {out}")
+    for col in ("figure", "file", "size (px)", "content"):
+        t.add_column(col)
+    for m in metas:
+        t.add_row(m.name, str(m.path), f"{m.width}x{m.height}", m.summary)
+    console.print(t)
+
+
 # ---------------------------------------------------------------- demo (issue 7)
 
 

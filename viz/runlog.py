@@ -1,0 +1,293 @@
+"""Run traces to animate: the ``run.json`` format, its validating reader, and an exact-follower run.
+
+A :class:`RunTrace` is what the viewer needs of a teleoperation run, one row per logged tick.
+``run.json`` (written atomically by :meth:`RunTrace.save`) holds::
+
+    {"format": 1, "kind": "teleresync-run", "scene": str, "robot": str, "camera": str,
+     "ticks": {"t": [T] s, "q": [T x nq] rad, "coupled": [T] bool,
+               "T_w_vh": [T x 7] [x, y, z, qx, qy, qz, qw] (the avatar workspace in force; the
+                         last synchronization's while decoupled),
+               "translation_scale": [T] S_t, "p_h_hip": [T x 3] m (device sample),
+               "hip_new_h": [T x 3] m or null rows (HIP_new while decoupled and guided),
+               "force_h": [T x 3] N (force sent to the device, frame h)},
+     "events": [{"t": s, "kind": str, "detail": str}]}
+
+:func:`follower_run` drives the real :class:`~teleresync.mapping.TeleopSession` with an
+operator who follows the planned path and every suggestion exactly (the hand goes straight
+to HIP_new of Algorithm 1 while detached, pulled by the real ``guidance_force``). The robot
+joints shown are the planned ones (the TCP the session commands is checked to coincide with
+the path), so no IK runs here; ``teleresync.sim`` produces the full simulated runs.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+import pinocchio as pin
+
+from teleresync import _checks
+from teleresync.errors import InputError
+from teleresync.guidance import cover_path, guidance_force
+from teleresync.mapping import TeleopSession, unscale_position
+from teleresync.planner.tcp_path import PlannedPath
+from teleresync.scenes.model import Scene
+
+log = logging.getLogger(__name__)
+
+FORMAT_VERSION = 1
+
+
+@dataclass(frozen=True)
+class RunTrace:
+    """A logged run (see the module docstring for the file format).
+
+    Attributes:
+        t: (T,) tick times [s], strictly increasing.
+        q: (T, nq) robot joints [rad].
+        coupled: (T,) True while the robot follows the device.
+        T_w_vh: (T, 7) avatar workspace pose per tick, [x, y, z, qx, qy, qz, qw].
+        translation_scale: (T,) S_t per tick [-].
+        p_h_hip: (T, 3) device HIP position in ``h`` [m].
+        hip_new_h: (T, 3) HIP_new in ``h`` [m], NaN rows when none is suggested.
+        force_h: (T, 3) force sent to the device in ``h`` [N].
+        events: list of ``{"t", "kind", "detail"}``.
+        scene, robot, camera: names.
+        p_w_tcp: (T, 3) commanded TCP position [m] if known (not stored in the file).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    coupled: np.ndarray
+    T_w_vh: np.ndarray
+    translation_scale: np.ndarray
+    p_h_hip: np.ndarray
+    hip_new_h: np.ndarray
+    force_h: np.ndarray
+    events: list = field(default_factory=list)
+    scene: str = ""
+    robot: str = ""
+    camera: str = ""
+    p_w_tcp: Optional[np.ndarray] = None
+
+    def __len__(self) -> int:
+        return int(self.t.shape[0])
+
+    def vh_pose(self, k: int) -> pin.SE3:
+        """T_w_vh at tick k."""
+        return pin.XYZQUATToSE3(self.T_w_vh[k])
+
+    def p_w_vhip(self) -> np.ndarray:
+        """(T, 3) avatar HIP in the world: T_w_vh · (S_t p_h_hip) [m]."""
+        return np.array([self.vh_pose(k).act(self.translation_scale[k] * self.p_h_hip[k]) for k in range(len(self))])
+
+    def hip_new_w(self) -> np.ndarray:
+        """(T, 3) HIP_new drawn in the world through the workspace in force [m]; NaN rows when none."""
+        out = np.full((len(self), 3), np.nan)
+        for k in range(len(self)):
+            if np.all(np.isfinite(self.hip_new_h[k])):
+                out[k] = self.vh_pose(k).act(self.translation_scale[k] * self.hip_new_h[k])
+        return out
+
+    def n_resyncs(self) -> int:
+        """Couplings after the first one."""
+        c = np.asarray(self.coupled, bool)
+        return max(0, int(np.sum(c[1:] & ~c[:-1])) + int(c[0]) - 1)
+
+    def to_dict(self) -> dict:
+        return {
+            "format": FORMAT_VERSION,
+            "kind": "teleresync-run",
+            "scene": self.scene,
+            "robot": self.robot,
+            "camera": self.camera,
+            "ticks": {
+                "t": self.t.tolist(),
+                "q": self.q.tolist(),
+                "coupled": [bool(c) for c in self.coupled],
+                "T_w_vh": self.T_w_vh.tolist(),
+                "translation_scale": self.translation_scale.tolist(),
+                "p_h_hip": self.p_h_hip.tolist(),
+                "hip_new_h": [None if not np.all(np.isfinite(r)) else r.tolist() for r in self.hip_new_h],
+                "force_h": self.force_h.tolist(),
+            },
+            "events": list(self.events),
+        }
+
+    def save(self, path: str | os.PathLike) -> Path:
+        """Write ``run.json`` atomically."""
+        from teleresync.viz.recorder import write_text_atomic
+
+        return write_text_atomic(path, json.dumps(self.to_dict()))
+
+
+def _arr(ticks: dict, key: str, where: str, shape, n: Optional[int]) -> np.ndarray:
+    if key not in ticks:
+        raise InputError(f"{where}: ticks is missing key {key!r}")
+    try:
+        a = _checks.finite_array(ticks[key], key, shape)
+    except InputError as exc:
+        raise InputError(f"{where}: ticks.{key}: {exc}") from exc
+    if n is not None and a.shape[0] != n:
+        raise InputError(f"{where}: ticks.{key} has {a.shape[0]} rows, ticks.t has {n}; they must match")
+    return a
+
+
+def run_from_dict(d: object, where: str = "run.json") -> RunTrace:
+    """Validate a ``run.json`` dictionary (InputError names the key) and build the :class:`RunTrace`."""
+    if not isinstance(d, dict):
+        raise InputError(f"{where}: expected a JSON object at the top level, got {type(d).__name__}")
+    if d.get("kind") != "teleresync-run":
+        raise InputError(f"{where}: key 'kind' must be 'teleresync-run', got {d.get('kind')!r}")
+    if d.get("format") != FORMAT_VERSION:
+        raise InputError(f"{where}: key 'format' must be {FORMAT_VERSION}, got {d.get('format')!r}")
+    ticks = d.get("ticks")
+    if not isinstance(ticks, dict):
+        raise InputError(f"{where}: key 'ticks' must be an object of per-tick arrays, got {type(ticks).__name__}")
+    t = _arr(ticks, "t", where, (None,), None)
+    n = len(t)
+    if n < 1:
+        raise InputError(f"{where}: ticks.t is empty; a run needs at least one tick")
+    if n > 1 and np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise InputError(f"{where}: ticks.t must be strictly increasing, but t[{k + 1}] = {t[k + 1]} <= t[{k}] = {t[k]}")
+    q = _arr(ticks, "q", where, (None, None), n)
+    coupled = ticks.get("coupled")
+    if not isinstance(coupled, list) or len(coupled) != n or not all(isinstance(c, bool) for c in coupled):
+        raise InputError(f"{where}: ticks.coupled must be a list of {n} booleans")
+    T_w_vh = _arr(ticks, "T_w_vh", where, (None, 7), n)
+    norms = np.linalg.norm(T_w_vh[:, 3:], axis=1)
+    if np.any(np.abs(norms - 1.0) > 1e-6):
+        k = int(np.argmax(np.abs(norms - 1.0)))
+        raise InputError(f"{where}: ticks.T_w_vh[{k}] has a quaternion of norm {norms[k]:.6f}; allowed: unit (qx, qy, qz, qw)")
+    s = _arr(ticks, "translation_scale", where, (None,), n)
+    if np.any(s <= 0):
+        raise InputError(f"{where}: ticks.translation_scale must be > 0, got min {s.min()}")
+    p = _arr(ticks, "p_h_hip", where, (None, 3), n)
+    raw = ticks.get("hip_new_h")
+    if not isinstance(raw, list) or len(raw) != n:
+        raise InputError(f"{where}: ticks.hip_new_h must be a list of {n} rows ([x, y, z] or null)")
+    hip_new = np.full((n, 3), np.nan)
+    for k, r in enumerate(raw):
+        if r is not None:
+            hip_new[k] = _checks.finite_array(r, f"{where}: ticks.hip_new_h[{k}]", (3,))
+    f = _arr(ticks, "force_h", where, (None, 3), n)
+    events = d.get("events", [])
+    if not isinstance(events, list):
+        raise InputError(f"{where}: key 'events' must be a list, got {type(events).__name__}")
+    return RunTrace(
+        t=t, q=q, coupled=np.array(coupled, bool), T_w_vh=T_w_vh, translation_scale=s, p_h_hip=p, hip_new_h=hip_new,
+        force_h=f, events=events, scene=str(d.get("scene", "")), robot=str(d.get("robot", "")), camera=str(d.get("camera", "")),
+    )
+
+
+def load_run(path: str | os.PathLike) -> RunTrace:
+    """Read and validate a ``run.json`` file (missing file, bad JSON or a bad key → ``InputError``)."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise InputError(f"run file: cannot read {str(path)!r}: {exc.strerror or exc}") from exc
+    try:
+        d = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    return run_from_dict(d, where=str(path))
+
+
+def check_run_for_scene(scene: Scene, run: RunTrace, where: str = "run") -> None:
+    """Raise ``InputError`` unless the run's robot and joint count match the scene's."""
+    if run.robot and run.robot != scene.robot.name:
+        raise InputError(f"{where}: recorded with robot {run.robot!r}, but scene {scene.name!r} has robot {scene.robot.name!r}")
+    if run.q.shape[1] != scene.robot.model.nq:
+        raise InputError(f"{where}: ticks.q has {run.q.shape[1]} joints, scene {scene.name!r}'s robot has nq = {scene.robot.model.nq}")
+
+
+def follower_run(
+    scene: Scene,
+    path: PlannedPath,
+    *,
+    camera: Optional[str] = None,
+    translation_scale: Optional[float] = None,
+    hand_speed: float = 0.05,
+    dt: float = 0.02,
+) -> RunTrace:
+    """An exact follower driving the real ``TeleopSession`` along the optimal cover.
+
+    Coupled, the hand moves so that the TCP visits every path point (robot joints: the planned
+    ones); at each cover boundary it declutches, goes straight to HIP_new of Algorithm 1 at
+    ``hand_speed`` [m/s] while the real ``guidance_force`` is logged, and re-couples there.
+
+    Args:
+        camera: active camera (default the scene's); translation_scale: S_t (default the scene's).
+        hand_speed: hand speed [m/s] in the device, both coupled and detached.
+        dt: logging period [s] (the session is ticked at these times).
+    Returns:
+        The :class:`RunTrace`, with ``p_w_tcp`` the session's commanded TCP positions.
+    """
+    cam = _checks.one_of(camera if camera is not None else scene.active_camera, "camera", scene.cameras)
+    s = _checks.positive(translation_scale if translation_scale is not None else scene.translation_scale, "translation_scale")
+    v = _checks.positive(hand_speed, "hand_speed")
+    dt = _checks.positive(dt, "dt")
+    dev = scene.device
+    pts = path.points_w
+    R = scene.cameras[cam].R_w_cam
+    cover = cover_path(pts, R, np.asarray(dev.box_lo) * s, np.asarray(dev.box_hi) * s)
+    session = TeleopSession(path.tcp_path[0], scene.cameras, cam, translation_scale=s, dt=dt)
+    rows: dict[str, list] = {k: [] for k in ("t", "q", "coupled", "T_w_vh", "s", "p", "new", "f", "tcp")}
+    t = 0.0
+    last_vh = cover[0].T_w_vh
+
+    def log_tick(q, p_h, coupled, new_h, f):
+        nonlocal t, last_vh
+        T = session.tick(pin.SE3(np.eye(3), p_h), clutch=not coupled, t=t)
+        if session.sync is not None:
+            last_vh = session.sync.T_w_vh
+        rows["t"].append(t)
+        rows["q"].append(np.asarray(q, float))
+        rows["coupled"].append(bool(coupled))
+        rows["T_w_vh"].append(pin.SE3ToXYZQUAT(last_vh))
+        rows["s"].append(s)
+        rows["p"].append(p_h.copy())
+        rows["new"].append(np.full(3, np.nan) if new_h is None else new_h.copy())
+        rows["f"].append(np.zeros(3) if f is None else f)
+        rows["tcp"].append(T.translation.copy())
+        t += dt
+
+    p_h = unscale_position(cover[0].p_vh_vhip, s)
+    for k, pl in enumerate(cover):
+        if k > 0:  # detached: straight to HIP_new, guided
+            target = unscale_position(pl.p_vh_vhip, s)
+            start = p_h.copy()
+            steps = max(1, math.ceil(np.linalg.norm(target - start) / (v * dt)))
+            q_hold = path.joint_path[pl.first]
+            for j in range(1, steps + 1):
+                p_h = start + (target - start) * (j / steps)
+                f = guidance_force(p_h, target, stiffness=dev.stiffness, max_force=dev.max_force)
+                log_tick(q_hold, p_h, False, target, f)
+            p_h = target.copy()
+        # coupled: follow the path points first..last, at most hand_speed
+        T_vh_w = pl.T_w_vh.inverse()
+        prev = p_h.copy()
+        for i in range(pl.first, pl.last + 1):
+            goal = unscale_position(np.asarray(T_vh_w.act(pts[i])), s)
+            steps = max(1, math.ceil(np.linalg.norm(goal - prev) / (v * dt)))
+            if steps == 1:
+                log_tick(path.joint_path[i], goal, True, None, None)
+            else:
+                for j in range(1, steps + 1):
+                    log_tick(path.joint_path[i], prev + (goal - prev) * (j / steps), True, None, None)
+            prev = goal
+        p_h = prev
+    events = [{"t": e.t, "kind": e.kind, "detail": e.detail} for e in session.events]
+    return RunTrace(
+        t=np.array(rows["t"]), q=np.array(rows["q"]), coupled=np.array(rows["coupled"]), T_w_vh=np.array(rows["T_w_vh"]),
+        translation_scale=np.array(rows["s"]), p_h_hip=np.array(rows["p"]), hip_new_h=np.array(rows["new"]),
+        force_h=np.array(rows["f"]), events=events, scene=scene.name, robot=scene.robot.name, camera=cam, p_w_tcp=np.array(rows["tcp"]),
+    )
