@@ -19,7 +19,8 @@ uniformly within the joint limits, so the matrix is reproducible.
 
 The result is cached as JSON under ``$XDG_CACHE_HOME/teleresync/acm`` (default
 ``~/.cache/teleresync/acm``), keyed by a hash of the URDF text, the model's joint and
-geometry names, the sample count, the seed and :data:`ALGORITHM_VERSION`. Writes are
+geometry names, the placements that do not depend on the base pose (so locked-joint values
+count, the base pose does not), the sample count, the seed and :data:`ALGORITHM_VERSION`. Writes are
 atomic; an unreadable or corrupt cache file is recomputed.
 """
 
@@ -124,6 +125,10 @@ def _cache_key(urdf_text: str, model: pin.Model, gmodel: pin.GeometryModel, n: i
     h.update(f"acm-v{ALGORITHM_VERSION};n={n};seed={seed};".encode())
     h.update(";".join(model.names).encode())
     h.update(";".join(f"{g.name}@{link_of(model, g)}" for g in gmodel.geometryObjects).encode())
+    # Placements relative to moving joints (they change with locked-joint values, not with the base pose).
+    rel = [model.jointPlacements[j] for j in range(1, model.njoints) if model.parents[j] != 0]
+    rel += [g.placement for g in gmodel.geometryObjects if g.parentJoint != 0]
+    h.update(np.round(np.array([M.homogeneous for M in rel]), 9).tobytes())
     h.update(urdf_text.encode())
     return h.hexdigest()[:32]
 

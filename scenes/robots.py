@@ -26,6 +26,7 @@ import pinocchio as pin
 
 from teleresync import _checks
 from teleresync.errors import InputError, UnknownNameError
+from teleresync.scenes import acm as _acm
 from teleresync.scenes.model import Robot
 
 log = logging.getLogger(__name__)
@@ -244,8 +245,6 @@ def load_robot(
             :data:`teleresync.scenes.acm.DEFAULT_SAMPLES`).
         acm_seed: seed of the ACM sampling's ``numpy.random.Generator``.
     """
-    from teleresync.scenes import acm as _acm  # local: acm imports this module's helpers
-
     name, urdf, srdf_path, builtin = _resolve(name_or_urdf, srdf)
     if srdf_path is not None and not srdf_path.is_file():
         raise InputError(f"robot.srdf: SRDF file {str(srdf_path)!r} does not exist")

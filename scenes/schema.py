@@ -348,6 +348,7 @@ def _robot(value: Any, path: str, base_dir: Optional[Path], acm_samples: Optiona
         return load_robot(
             which, srdf=srdf, tcp_frame=tcp, T_w_base=base, package_dirs=dirs, q_home=q_home, locked_joints=locked, acm_samples=samples
         )
-    except UnknownNameError as exc:
-        field = exc.field if exc.field.startswith("robot") else f"{path}.{exc.field}"
-        raise UnknownNameError(field if field != "robot" else f"{path}.name", exc.value, exc.valid) from exc
+    except UnknownNameError as exc:  # load_robot names the robot itself "robot"; here it is robot.name
+        if exc.field != "robot":
+            raise
+        raise UnknownNameError(f"{path}.name", exc.value, exc.valid) from exc
