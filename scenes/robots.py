@@ -43,7 +43,7 @@ ERD = "example-robot-data"
 _UR_HOME = (0.0, -np.pi / 2, np.pi / 2, -np.pi / 2, -np.pi / 2, 0.0)
 _PANDA_LOCK = {"panda_finger_joint1": 0.04, "panda_finger_joint2": 0.04}
 _DEFAULTS: dict[str, dict] = {
-    **{n: {"tcp": "tool0", "q_home": _UR_HOME} for n in ("ur3", "ur5", "ur10", "ur3_joint_limited", "ur5_joint_limited", "ur10_joint_limited")},
+    **{n: {"tcp": "tool0", "q_home": _UR_HOME} for n in ("ur3", "ur3_robot", "ur5", "ur10", "ur3_joint_limited", "ur5_joint_limited", "ur10_joint_limited")},
     "panda": {"tcp": "panda_hand_tcp", "lock": _PANDA_LOCK},
     "panda_collision": {"tcp": "panda_hand_tcp", "lock": _PANDA_LOCK},
 }
