@@ -29,7 +29,7 @@ WORKSPACES = (
     0x00CED1,
     0xDC143C,
     0x7CFC00,
-    0x4169E1,
+    0x808000,
     0xFF69B4,
 )
 

@@ -330,7 +330,7 @@ def fig7_force_field(scene: Scene, path: PlannedPath, out: Path, *, n: int = 15,
     F = np.array([[guidance_force(np.array([x, y, target[2]]), target, stiffness=dev.stiffness, max_force=dev.max_force) for x in xs] for y in ys])
     mag = np.linalg.norm(F, axis=2)
     fig, ax = plt.subplots(figsize=(7.5, 6.0))
-    qv = ax.quiver(X * 1e3, Y * 1e3, F[..., 0], F[..., 1], mag, cmap="viridis", angles="xy", pivot="tail", scale=dev.max_force * 22, width=0.004)
+    qv = ax.quiver(X * 1e3, Y * 1e3, F[..., 0], F[..., 1], mag, cmap="viridis_r", angles="xy", pivot="tail", scale=dev.max_force * 22, width=0.004)
     cb = fig.colorbar(qv, ax=ax, shrink=0.8)
     cb.set_label("|F| [N]")
     ax.add_patch(plt.Rectangle((dev.box_lo[0] * 1e3, dev.box_lo[1] * 1e3), dev.extent[0] * 1e3, dev.extent[1] * 1e3, fill=False, ec="k", lw=1.2))

@@ -1,0 +1,108 @@
+"""Figures: every PNG is written, non-empty, of the expected size, and shows what was computed."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from teleresync.cli import main
+from teleresync.errors import InputError
+from teleresync.guidance import cover_path, place_workspace
+from teleresync.planner import plan_task
+from teleresync.scenes import load_scene
+from teleresync.viz import figures as F
+from teleresync.viz.runlog import follower_run
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene("pick_place")
+
+
+@pytest.fixture(scope="module")
+def path(scene):
+    return plan_task(scene, seed=0, time_limit=1.0)
+
+
+@pytest.fixture(scope="module")
+def metas(scene, path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("figs")
+    res = out / "results.json"
+    rng = np.random.default_rng(0)
+    trials = [
+        {"condition": c, "strategy": st, "metrics": {"time_s": float(rng.normal(60 if c == "unaided" else 45, 5)), "resyncs": int(rng.integers(10, 16))}}
+        for c in ("aided", "unaided")
+        for st in ("centre", "opposite")
+        for _ in range(5)
+    ]
+    res.write_text(json.dumps({"trials": trials}))
+    return {m.name: m for m in F.all_figures(scene, path, out, results=res)}
+
+
+def test_every_png_written_with_its_size(metas):
+    assert set(metas) == {"fig3_cover", "fig4_cameras", "fig5_resync", "fig6_algorithm1", "fig7_force_field", "results"}
+    for m in metas.values():
+        assert m.path.is_file() and m.path.stat().st_size > 10_000, m
+        assert m.path.stat().st_size < 250_000, m
+        with Image.open(m.path) as im:
+            assert im.size == (m.width, m.height)
+            a = np.asarray(im.convert("RGB"))
+        assert a.std() > 5  # not a blank canvas
+
+
+def test_fig3_draws_one_box_per_placement(scene, path, metas):
+    s = scene.translation_scale
+    cover = cover_path(path.points_w, scene.cameras[scene.active_camera].R_w_cam, scene.device.box_lo * s, scene.device.box_hi * s)
+    c = metas["fig3_cover"].counts
+    assert c["n_placements"] == c["n_boxes_3d"] == len(cover)
+    assert c["n_boxes_per_camera"][scene.active_camera] == len(cover)
+    assert set(c["n_boxes_per_camera"]) == set(scene.cameras)
+
+
+def test_fig4_opposite_cameras_mirror_the_hand(scene, metas):
+    c = metas["fig4_cameras"].counts
+    assert set(c["cameras"]) == {"front", "back"} == set(F.opposite_cameras(scene))
+    dx = list(c["hand_dx_m"].values())
+    assert dx[0] * dx[1] < 0  # the same TCP motion needs opposite hand motions along x_h
+
+
+def test_fig5_and_fig6_come_from_the_session_run(scene, path, metas):
+    run = follower_run(scene, path)
+    a, b, cc, d = F.resync_window(run, 0)
+    assert run.coupled[a:b].all() and not run.coupled[b:cc].any() and run.coupled[cc:d].all()
+    assert metas["fig5_resync"].counts["ticks"] == [a, b, cc, d]
+    assert metas["fig5_resync"].counts["n_boxes"] == 2
+    s = scene.translation_scale
+    pl = place_workspace(path.points_w, run.p_w_tcp[b - 1], scene.cameras[run.camera].R_w_cam, scene.device.box_lo * s, scene.device.box_hi * s)
+    c6 = metas["fig6_algorithm1"].counts
+    assert (c6["first"], c6["last"], c6["n_grown"]) == (pl.first, pl.last, pl.last - pl.first + 1)
+    # HIP_new of the figure is where the follower re-coupled
+    np.testing.assert_allclose(np.array(c6["hip_new_h_mm"]) * 1e-3, run.p_h_hip[cc], atol=1e-9)
+    with pytest.raises(InputError, match="re-synchronizations"):
+        F.resync_window(run, 10_000)
+
+
+def test_fig7_and_results_counts(scene, metas):
+    c = metas["fig7_force_field"].counts
+    assert c["n_arrows"] > 100
+    assert c["max_force_n"] <= scene.device.max_force + 1e-12
+    assert metas["results"].counts == {"n_trials": 20, "n_bars": 8}
+
+
+def test_results_json_errors(tmp_path):
+    bad = tmp_path / "r.json"
+    bad.write_text(json.dumps({"trials": [{"condition": "maybe", "time_s": 1, "resyncs": 1}]}))
+    with pytest.raises(InputError, match="condition"):
+        F.load_results(bad)
+    bad.write_text("{")
+    with pytest.raises(InputError, match="not valid JSON"):
+        F.load_results(bad)
+
+
+def test_cli_figures_bad_path_is_one_line(tmp_path, capsys):
+    assert main(["figures", "--out", str(tmp_path / "f"), "--path", str(tmp_path / "missing.json")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "cannot read" in err and len(err.splitlines()) == 1
