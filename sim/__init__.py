@@ -1,1 +1,37 @@
-"""placeholder"""
+"""Section VI as a reproducible simulation: simulated operators run the task with and without the aid.
+
+``device`` (the device interface, recordings and replay), ``operator`` (the operator model,
+docs/operator-model.md), ``robot`` (IK following), ``loop`` (the 1 kHz loop and its events),
+``experiment`` (trials in parallel, statistics, sensitivity) and ``plot``.
+"""
+
+from teleresync.sim.device import COLUMNS, Device, DeviceSample, OperatorView, Recorder, Recording, ReplayDevice, load_recording
+from teleresync.sim.loop import LoopEvent, LoopOptions, SimContext, TrialLog, TrialResult, run_trial
+from teleresync.sim.operator import STRATEGIES, UNAIDED, ExactFollower, OperatorParams, OperatorRanges, SimulatedOperator
+from teleresync.sim.robot import RobotFollower
+from teleresync.sim.task import SimTask
+
+__all__ = [
+    "COLUMNS",
+    "Device",
+    "DeviceSample",
+    "ExactFollower",
+    "LoopEvent",
+    "LoopOptions",
+    "OperatorParams",
+    "OperatorRanges",
+    "OperatorView",
+    "Recorder",
+    "Recording",
+    "ReplayDevice",
+    "RobotFollower",
+    "STRATEGIES",
+    "SimContext",
+    "SimTask",
+    "SimulatedOperator",
+    "TrialLog",
+    "TrialResult",
+    "UNAIDED",
+    "load_recording",
+    "run_trial",
+]

@@ -1,0 +1,346 @@
+"""The haptic device interface of the simulation loop, and recorded trajectories (record, save, replay).
+
+A device is anything with ``read(t) -> DeviceSample`` (the HIP pose in ``h`` and the clutch
+button at loop time ``t``) and ``command_force(f_h)`` (a force (3,) in ``h`` [N] to render
+until the next tick). The simulated operator (:mod:`teleresync.sim.operator`) is one; a
+:class:`ReplayDevice` playing a :class:`Recording` is another. A device may also define
+``observe(view)``: the loop then shows it an :class:`OperatorView` (what an operator sees on
+the screen) before every read.
+
+Recording files (CSV or JSON) hold the columns ``t, x, y, z, qx, qy, qz, qw, clutch``: time
+[s], HIP position in ``h`` [m], HIP orientation as a unit quaternion in the ROS order
+(x, y, z, w), and the clutch button (0 released / 1 pressed). CSV has a header row; JSON is
+an object of equal-length column arrays. Floats are written with ``repr`` so a recording
+round-trips bit for bit, and a replay reproduces the live run exactly.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Optional, Protocol, Union, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+
+from teleresync import _checks
+from teleresync.errors import InputError
+
+COLUMNS: tuple[str, ...] = ("t", "x", "y", "z", "qx", "qy", "qz", "qw", "clutch")
+QUAT_NORM_TOL = 1e-6
+
+
+@dataclass(frozen=True)
+class DeviceSample:
+    """One device reading.
+
+    Attributes:
+        T_h_hip: pose of the HIP in the device base frame ``h`` (pin.SE3, metres).
+        clutch: True while the clutch (decouple) button is pressed.
+        xyzquat: (7,) the same pose as ``[x, y, z, qx, qy, qz, qw]`` if the device produced it
+            in that form (recorded as is, so a replay rebuilds the identical SE3).
+    """
+
+    T_h_hip: pin.SE3
+    clutch: bool
+    xyzquat: Optional[np.ndarray] = None
+
+
+@dataclass
+class OperatorView:
+    """What the operator sees and feels, refreshed by the loop before every device read.
+
+    Attributes:
+        t: loop time [s]. coupled: the robot follows the device.
+        p_w_tcp: (3,) commanded TCP position in the world [m]; T_w_tcp: the commanded pose.
+        T_w_vh: avatar workspace pose (pin.SE3) while coupled, else None.
+        R_vhip_tcp: (3, 3) the sync's pure rotation while coupled, else None.
+        R_w_cam: (3, 3) rotation of the active camera (the axes of the image).
+        translation_scale, rotation_scale: S_t and S_r in force.
+        hip_new_h: (3,) the suggested HIP_new in ``h`` [m] while the aid guides the hand, else None.
+        force_h: (3,) force rendered on the hand this tick [N].
+    """
+
+    t: float = 0.0
+    coupled: bool = False
+    p_w_tcp: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    T_w_tcp: Optional[pin.SE3] = None
+    T_w_vh: Optional[pin.SE3] = None
+    R_vhip_tcp: Optional[np.ndarray] = None
+    R_w_cam: np.ndarray = field(default_factory=lambda: np.eye(3))
+    translation_scale: float = 1.0
+    rotation_scale: float = 1.0
+    hip_new_h: Optional[np.ndarray] = None
+    force_h: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+
+@runtime_checkable
+class Device(Protocol):
+    """A haptic device as the loop sees it."""
+
+    def read(self, t: float) -> DeviceSample:
+        """The sample at loop time ``t`` [s] (called once per tick, ``t`` increasing)."""
+        ...
+
+    def command_force(self, f_h: np.ndarray) -> None:
+        """Render force (3,) in ``h`` [N] until the next tick."""
+        ...
+
+
+# ---------------------------------------------------------------- recordings
+
+
+@dataclass(frozen=True)
+class Recording:
+    """A recorded device trajectory.
+
+    Attributes:
+        t: (N,) strictly increasing times [s].
+        xyzquat: (N, 7) HIP poses in ``h``: ``[x, y, z, qx, qy, qz, qw]`` [m, unit quaternion].
+        clutch: (N,) bool, True = pressed.
+    """
+
+    t: np.ndarray
+    xyzquat: np.ndarray
+    clutch: np.ndarray
+
+    def __post_init__(self) -> None:
+        t = np.asarray(self.t, dtype=float)
+        x = np.asarray(self.xyzquat, dtype=float)
+        c = np.asarray(self.clutch)
+        if t.ndim != 1 or len(t) == 0:
+            raise InputError(f"recording.t: expected a non-empty 1-D array of times, got shape {t.shape}")
+        if x.shape != (len(t), 7):
+            raise InputError(f"recording.xyzquat: expected shape ({len(t)}, 7), got {x.shape}")
+        if c.shape != (len(t),):
+            raise InputError(f"recording.clutch: expected shape ({len(t)},), got {c.shape}")
+        _validate_columns(t, x, c.astype(float))
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "xyzquat", x)
+        object.__setattr__(self, "clutch", c.astype(bool))
+
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def columns(self) -> dict[str, list]:
+        """The recording as column lists (``COLUMNS`` order; clutch as 0/1)."""
+        out: dict[str, list] = {"t": self.t.tolist()}
+        for k, name in enumerate(COLUMNS[1:8]):
+            out[name] = self.xyzquat[:, k].tolist()
+        out["clutch"] = [int(b) for b in self.clutch]
+        return out
+
+    def save(self, path: Union[str, os.PathLike]) -> Path:
+        """Write the recording atomically as CSV (``.csv``) or JSON (any other suffix)."""
+        path = Path(path)
+        cols = self.columns()
+        if path.suffix.lower() == ".csv":
+            buf = io.StringIO()
+            w = csv.writer(buf, lineterminator="\n")
+            w.writerow(COLUMNS)
+            for i in range(len(self)):
+                w.writerow([repr(cols[c][i]) if c != "clutch" else str(cols[c][i]) for c in COLUMNS])
+            text = buf.getvalue()
+        else:
+            text = json.dumps({"format": 1, **cols})
+        return write_text_atomic(path, text)
+
+
+def write_text_atomic(path: Union[str, os.PathLike], text: str) -> Path:
+    """Write ``text`` to ``path`` atomically (temp file in the same folder, then ``os.replace``)."""
+    path = Path(path)
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"path: folder {str(folder)!r} does not exist")
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+    return path
+
+
+def _validate_columns(t: np.ndarray, x: np.ndarray, clutch: np.ndarray, where: str = "recording") -> None:
+    cols = {"t": t, "clutch": clutch, **{name: x[:, k] for k, name in enumerate(COLUMNS[1:8])}}
+    for name in COLUMNS:
+        bad = np.flatnonzero(~np.isfinite(cols[name]))
+        if len(bad):
+            raise InputError(f"{where}: column {name!r}, row {int(bad[0])}: value {cols[name][bad[0]]!r} is not finite")
+    bad = np.flatnonzero((clutch != 0.0) & (clutch != 1.0))
+    if len(bad):
+        raise InputError(f"{where}: column 'clutch', row {int(bad[0])}: got {clutch[bad[0]]!r}; allowed: 0 or 1")
+    dt = np.diff(t)
+    bad = np.flatnonzero(dt <= 0.0)
+    if len(bad):
+        i = int(bad[0]) + 1
+        raise InputError(
+            f"{where}: column 't', row {i}: time {t[i]!r} s is not after row {i - 1} ({t[i - 1]!r} s); "
+            "times must be strictly increasing"
+        )
+    norms = np.linalg.norm(x[:, 3:7], axis=1)
+    bad = np.flatnonzero(np.abs(norms - 1.0) > QUAT_NORM_TOL)
+    if len(bad):
+        raise InputError(
+            f"{where}: columns qx..qw, row {int(bad[0])}: quaternion norm {norms[bad[0]]:.6g}; allowed: 1 within {QUAT_NORM_TOL:g}"
+        )
+
+
+def _parse_number(text: str, column: str, row: int, where: str) -> float:
+    try:
+        return float(text)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{where}: column {column!r}, row {row}: expected a number, got {text!r}") from exc
+
+
+def _from_columns(cols: dict, where: str) -> Recording:
+    missing = [c for c in COLUMNS if c not in cols]
+    if missing:
+        raise InputError(f"{where}: missing column(s) {', '.join(missing)}; required columns: {', '.join(COLUMNS)}")
+    n = len(cols["t"])
+    for c in COLUMNS:
+        if len(cols[c]) != n:
+            raise InputError(f"{where}: column {c!r} has {len(cols[c])} rows, column 't' has {n}")
+    if n == 0:
+        raise InputError(f"{where}: no rows")
+    arr = {}
+    for c in COLUMNS:
+        vals = []
+        for i, v in enumerate(cols[c]):
+            if v is None:
+                vals.append(math.nan)
+            elif isinstance(v, str):
+                vals.append(_parse_number(v, c, i, where))
+            elif isinstance(v, (bool, int, float)):
+                vals.append(float(v))
+            else:
+                raise InputError(f"{where}: column {c!r}, row {i}: expected a number, got {v!r}")
+        arr[c] = np.array(vals, dtype=float)
+    x = np.column_stack([arr[c] for c in COLUMNS[1:8]])
+    _validate_columns(arr["t"], x, arr["clutch"], where)
+    return Recording(arr["t"], x, arr["clutch"].astype(bool))
+
+
+def load_recording(path: Union[str, os.PathLike]) -> Recording:
+    """Read a recorded device trajectory from CSV (``.csv``) or JSON.
+
+    Raises:
+        InputError: missing file or column, a non-number, NaN/infinite value, clutch not 0/1,
+            a non-unit quaternion, or times not strictly increasing; the message names the
+            column and the row (0-based data row).
+    """
+    path = Path(path)
+    where = str(path)
+    if not path.is_file():
+        raise InputError(f"recording: file {where!r} does not exist")
+    text = path.read_text(encoding="utf-8")
+    if path.suffix.lower() == ".csv":
+        reader = csv.reader(io.StringIO(text))
+        rows = [r for r in reader if r]
+        if not rows:
+            raise InputError(f"{where}: empty file; required header: {','.join(COLUMNS)}")
+        header = [h.strip() for h in rows[0]]
+        cols: dict[str, list] = {h: [] for h in header}
+        for i, r in enumerate(rows[1:]):
+            if len(r) != len(header):
+                raise InputError(f"{where}: row {i} has {len(r)} fields, the header has {len(header)}")
+            for h, v in zip(header, r):
+                cols[h].append(v.strip())
+        return _from_columns(cols, where)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{where}: not valid JSON: {exc}") from exc
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: expected a JSON object of column arrays ({', '.join(COLUMNS)})")
+    for c in COLUMNS:
+        if c in data and not isinstance(data[c], list):
+            raise InputError(f"{where}: column {c!r} must be an array, got {type(data[c]).__name__}")
+    return _from_columns(data, where)
+
+
+class ReplayDevice:
+    """Plays a :class:`Recording` back: ``read(t)`` gives the last sample with time <= ``t``.
+
+    Before the first sample time it gives the first sample; after the last, it holds the last.
+    Forces sent to it are kept in :attr:`forces` (the last one) but have no effect.
+
+    Args:
+        recording: a Recording, or a path to a CSV/JSON recording.
+        time_tol: tolerance on sample times [s] (a sample at ``t + time_tol`` counts as due).
+    """
+
+    def __init__(self, recording: Union[Recording, str, os.PathLike], *, time_tol: float = 1e-9):
+        self.recording = recording if isinstance(recording, Recording) else load_recording(recording)
+        self.time_tol = _checks.positive(time_tol, "time_tol", allow_zero=True)
+        self._i = 0
+        self._cache: dict[int, DeviceSample] = {}
+        self.force = np.zeros(3)
+        self._t = self.recording.t
+
+    def read(self, t: float) -> DeviceSample:
+        t_arr, n = self._t, len(self._t)
+        i = self._i
+        if t + self.time_tol < t_arr[i]:
+            i = max(0, int(np.searchsorted(t_arr, t + self.time_tol, side="right")) - 1)
+        while i + 1 < n and t_arr[i + 1] <= t + self.time_tol:
+            i += 1
+        self._i = i
+        s = self._cache.get(i)
+        if s is None:
+            xq = self.recording.xyzquat[i].copy()
+            s = DeviceSample(pin.XYZQUATToSE3(xq), bool(self.recording.clutch[i]), xq)
+            if len(self._cache) > 4:
+                self._cache.clear()
+            self._cache[i] = s
+        return s
+
+    def command_force(self, f_h: np.ndarray) -> None:
+        self.force = np.asarray(f_h, dtype=float).copy()
+
+
+class Recorder:
+    """Wraps a device and records every sample the loop reads (and forwards forces and views).
+
+    ``recorder.recording()`` gives the :class:`Recording`; ``recorder.save(path)`` writes it.
+    """
+
+    def __init__(self, device: Device):
+        if not (hasattr(device, "read") and hasattr(device, "command_force")):
+            raise InputError(f"device: expected an object with read(t) and command_force(f_h), got {type(device).__name__}")
+        self.device = device
+        self._t: list[float] = []
+        self._x: list[np.ndarray] = []
+        self._c: list[bool] = []
+        if hasattr(device, "observe"):
+            self.observe = device.observe  # type: ignore[attr-defined]
+
+    def read(self, t: float) -> DeviceSample:
+        s = self.device.read(t)
+        xq = s.xyzquat if s.xyzquat is not None else pin.SE3ToXYZQUAT(s.T_h_hip)
+        self._t.append(float(t))
+        self._x.append(np.array(xq, dtype=float))
+        self._c.append(bool(s.clutch))
+        return s
+
+    def command_force(self, f_h: np.ndarray) -> None:
+        self.device.command_force(f_h)
+
+    def recording(self) -> Recording:
+        """Everything read so far."""
+        if not self._t:
+            raise InputError("recorder: nothing was read yet")
+        return Recording(np.array(self._t), np.array(self._x), np.array(self._c))
+
+    def save(self, path: Union[str, os.PathLike]) -> Path:
+        """Write the recording (CSV or JSON by suffix), atomically."""
+        return self.recording().save(path)
