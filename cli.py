@@ -220,7 +220,7 @@ def view_cmd(
         one_of(camera, "--camera", sc.cameras)
     trace = None
     if run is not None:
-        trace = load_run(run)
+        trace = load_run(run, sc)
         check_run_for_scene(sc, trace, where=str(run))
     elif follower:
         trace = follower_run(sc, planned)

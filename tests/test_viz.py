@@ -292,3 +292,19 @@ def test_browser_renders_robot_path_and_boxes(scene, path, tmp_path):
     n_colours_seen = sum(_near(with_boxes, colors.workspace_color(k)) > max(10, 3 * _near(empty, colors.workspace_color(k))) for k in range(min(len(cover), len(colors.WORKSPACES))))
     assert n_colours_seen >= min(len(cover), len(colors.WORKSPACES)) - 2
     assert changed(full) > changed(with_boxes)
+
+
+def test_sim_trial_log_converts_to_the_same_workspaces(scene, run):
+    """A log in teleresync.sim's TrialLog format gives back the follower's avatar workspaces."""
+    from teleresync.sim.loop import TrialLog
+    from teleresync.viz.runlog import run_from_sim_log
+
+    n = len(run)
+    hip = np.hstack([run.p_h_hip, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))])
+    tcp = np.hstack([run.p_w_tcp, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))])
+    tl = TrialLog(t=run.t, hip=hip, clutch=~run.coupled, coupled=run.coupled, tcp_cmd=tcp, tcp=run.p_w_tcp, q=run.q,
+                  force=run.force_h, hip_new=run.hip_new_h, deviation=np.zeros(n))
+    back = run_from_sim_log(json.loads(json.dumps(tl.to_dict())), scene)
+    np.testing.assert_allclose(back.T_w_vh[:, :3], run.T_w_vh[:, :3], atol=1e-5)  # the sim log rounds to 1e-6 m, times S_t
+    np.testing.assert_allclose(back.p_w_vhip(), run.p_w_vhip(), atol=1e-5)
+    assert back.n_resyncs() == run.n_resyncs()

@@ -187,8 +187,65 @@ def run_from_dict(d: object, where: str = "run.json") -> RunTrace:
     )
 
 
-def load_run(path: str | os.PathLike) -> RunTrace:
-    """Read and validate a ``run.json`` file (missing file, bad JSON or a bad key → ``InputError``)."""
+def run_from_sim_log(d: dict, scene: Scene, where: str = "run.json", *, camera: Optional[str] = None, translation_scale: Optional[float] = None) -> RunTrace:
+    """Convert a ``teleresync.sim`` trial log (``TrialLog.to_dict()``: t, hip, coupled, q, force,
+    hip_new, tcp_cmd, events; at the top level or under ``log``) into a :class:`RunTrace`.
+
+    The sim log has no T_w_vh: while coupled it follows from the position guideline
+    (vHIP = TCP): p_w_vh = p_w_tcp − R_w_cam (S_t p_h_hip), R_w_vh = R_w_cam; while decoupled the
+    last one holds. The camera is the last ``camera`` event's (else ``camera`` or the file's or
+    the scene's), S_t the file's ``translation_scale`` or the scene's.
+    """
+    log_d = d.get("log", d) if isinstance(d, dict) else None
+    if not isinstance(log_d, dict):
+        raise InputError(f"{where}: expected a JSON object, got {type(d).__name__}")
+    for key in ("t", "hip", "coupled", "q", "force", "hip_new", "tcp_cmd"):
+        if key not in log_d:
+            raise InputError(f"{where}: sim log is missing key {key!r}")
+    t = _arr(log_d, "t", where, (None,), None)
+    n = len(t)
+    hip = _arr(log_d, "hip", where, (None, 7), n)
+    tcp = _arr(log_d, "tcp_cmd", where, (None, 7), n)
+    q = _arr(log_d, "q", where, (None, None), n)
+    force = _arr(log_d, "force", where, (None, 3), n)
+    coupled = log_d["coupled"]
+    if not isinstance(coupled, list) or len(coupled) != n:
+        raise InputError(f"{where}: coupled must be a list of {n} booleans")
+    s = float(translation_scale if translation_scale is not None else d.get("translation_scale", scene.translation_scale))
+    cam = camera or d.get("camera") or scene.active_camera
+    events = log_d.get("events", d.get("events", [])) or []
+    cam_changes = sorted((float(e["t"]), str(e.get("detail", ""))) for e in events if isinstance(e, dict) and e.get("kind") == "camera")
+    _checks.one_of(cam, "camera", scene.cameras)
+    T_w_vh = np.zeros((n, 7))
+    last = None
+    ci = 0
+    cur = cam
+    for k in range(n):
+        while ci < len(cam_changes) and cam_changes[ci][0] <= t[k]:
+            if cam_changes[ci][1] in scene.cameras:
+                cur = cam_changes[ci][1]
+            ci += 1
+        if coupled[k] or last is None:
+            R = scene.cameras[cur].R_w_cam
+            last = pin.SE3(R, tcp[k, :3] - R @ (s * hip[k, :3]))
+        T_w_vh[k] = pin.SE3ToXYZQUAT(last)
+    raw = log_d["hip_new"]
+    hip_new = np.full((n, 3), np.nan)
+    for k, r in enumerate(raw):
+        if r is not None:
+            hip_new[k] = _checks.finite_array(r, f"{where}: hip_new[{k}]", (3,))
+    return RunTrace(
+        t=t, q=q, coupled=np.array(coupled, bool), T_w_vh=T_w_vh, translation_scale=np.full(n, s), p_h_hip=hip[:, :3].copy(),
+        hip_new_h=hip_new, force_h=force, events=list(events), scene=str(d.get("scene", scene.name)), robot=str(d.get("robot", "")),
+        camera=cam, p_w_tcp=tcp[:, :3].copy(),
+    )
+
+
+def load_run(path: str | os.PathLike, scene: Optional[Scene] = None) -> RunTrace:
+    """Read and validate a ``run.json`` file (missing file, bad JSON or a bad key → ``InputError``).
+
+    With ``scene``, a ``teleresync.sim`` trial log is accepted too (:func:`run_from_sim_log`).
+    """
     path = Path(path)
     try:
         text = path.read_text()
@@ -198,6 +255,8 @@ def load_run(path: str | os.PathLike) -> RunTrace:
         d = json.loads(text)
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    if isinstance(d, dict) and d.get("kind") != "teleresync-run" and scene is not None and ("log" in d or "hip" in d):
+        return run_from_sim_log(d, scene, where=str(path))
     return run_from_dict(d, where=str(path))
 
 
