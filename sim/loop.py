@@ -264,6 +264,7 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
     box_lo_vh, box_hi_vh = ctx.box_vh
     world = ctx.world
     goal = task.points_w[-1]
+    q_lo, q_hi = np.asarray(scene.robot.q_lo, dtype=float), np.asarray(scene.robot.q_hi, dtype=float)
     n = task.n
 
     view = OperatorView(
@@ -337,16 +338,24 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
         view.p_w_tcp = T_cmd.translation
         if coupled:
             res = robot.step(T_cmd)
-            bad = (not res.ok) or res.position_error > o.ik_error_limit
-            if bad and not ik_bad:
-                n_ik += 1
-                detail = "numerical fault: robot holds" if not res.ok else f"tracking error {res.position_error:.4f} m"
-                events.append(LoopEvent(t, "ik_failure", detail))
-            ik_bad = bad
-            if res.at_limit and not at_limit:
-                n_lim += 1
-                events.append(LoopEvent(t, "joint_limit", "a joint is at its limit"))
-            at_limit = res.at_limit
+            # rising edges with hysteresis: an episode ends below half the error limit / 1 mrad off the limits
+            if not ik_bad:
+                if (not res.ok) or res.position_error > o.ik_error_limit:
+                    ik_bad = True
+                    n_ik += 1
+                    detail = "numerical fault: robot holds" if not res.ok else f"tracking error {res.position_error:.4f} m"
+                    events.append(LoopEvent(t, "ik_failure", detail))
+            elif res.ok and res.position_error < 0.5 * o.ik_error_limit:
+                ik_bad = False
+            if not at_limit:
+                if res.at_limit:
+                    at_limit = True
+                    n_lim += 1
+                    qq = robot.q
+                    j = int(np.argmin(np.minimum(qq - q_lo, q_hi - qq)))
+                    events.append(LoopEvent(t, "joint_limit", f"joint {j} at {qq[j]:.4f} rad (limits [{q_lo[j]:.4f}, {q_hi[j]:.4f}])"))
+            elif res.ok and bool(np.all(robot.q > q_lo + 1e-3)) and bool(np.all(robot.q < q_hi - 1e-3)):
+                at_limit = False
         if k % k_coll == 0:
             if coupled or k == 0:
                 hit = world.in_collision_unchecked(robot.q)

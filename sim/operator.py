@@ -17,8 +17,10 @@ The model and every value's source are in ``docs/operator-model.md``. In short:
   Hick–Hyman decision time, then a minimum-jerk movement (Flash & Hogan 1985) whose duration is
   Fitts' law, ``MT = a + b log2(A / W + 1)``, then re-couple.
 * **Aided** re-positioning: after a reaction time the intent moves along the (low-passed) felt
-  guidance force, faster the stronger it is; the operator re-couples when within ``W / 2`` of
-  HIP_new, or, with some probability, earlier.
+  guidance force: the operator reads the remaining displacement from the force (F / k, k the
+  guide's stiffness) and nulls it at a crossover frequency ``w_c = 0.5 / lag`` (McRuer's
+  crossover model), speed-limited; the operator re-couples when hand and intent are within
+  ``W / 2`` of HIP_new, or, with some probability, earlier.
 
 Each operator samples its parameters uniformly within :class:`OperatorRanges` from a seeded
 ``numpy.random.Generator``; the trial's noise (tremor phases, early decisions) comes from the
@@ -43,6 +45,8 @@ from teleresync.sim.task import SimTask
 
 STRATEGIES: tuple[str, ...] = ("aided", "centre", "opposite")
 UNAIDED: tuple[str, ...] = ("centre", "opposite")
+#: w_c · lag of the aided follower's loop (crossover model, ~60° phase margin; docs/operator-model.md)
+CROSSOVER_LAG_PRODUCT = 0.5
 
 
 @dataclass(frozen=True)
@@ -67,7 +71,6 @@ class OperatorParams:
     comfort_declutch_rate: float  # hazard of a comfort declutch in the outer zone [1/s]
     early_recouple_probability: float  # probability of re-coupling before HIP_new [-]
     early_recouple_fraction: float  # ... when this fraction of the distance is left [-]
-    follow_force: float  # felt force at which the operator follows at full speed [N]
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -117,7 +120,6 @@ class OperatorRanges:
     comfort_declutch_rate: tuple[float, float] = (0.0, 0.3)
     early_recouple_probability: tuple[float, float] = (0.0, 0.2)
     early_recouple_fraction: tuple[float, float] = (0.3, 0.7)
-    follow_force: tuple[float, float] = (0.5, 1.5)
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -212,6 +214,9 @@ class SimulatedOperator:
         self._quat = np.array([0.0, 0.0, 0.0, 1.0])
         self._force = np.zeros(3)
         self._f_lp = np.zeros(3)
+        self._impedance_active = False
+        k_guide = float(device.stiffness) if device.stiffness > 0 else 1.0
+        self._follow_gain = CROSSOVER_LAG_PRODUCT / p.lag / k_guide  # [m/s per N]
         self._view = OperatorView()
         self._t_prev: Optional[float] = None
         self._t_percept = -math.inf
@@ -383,58 +388,75 @@ class SimulatedOperator:
         p = self.params
         v = self._view
         alpha = min(1.0, dt / p.lag)
+        # decisions at the perception rate (the screen is re-read every perception_period)
         if t - self._t_percept >= self.perception_period or (self._carrot_h is None and v.coupled):
             self._perceive(t)
-        if self._phase == "follow":
-            if self._should_declutch(t, dt):
-                self.n_declutch += 1
-                self._enter_place(t)
-            elif self._carrot_h is not None:
-                d = self._carrot_h - self._xd
-                dist = float(np.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]))
-                v_cmd = d * (min(p.speed, dist / p.lag) / dist) if dist > 1e-12 else np.zeros(3)
-                self._vd = self._vd + (v_cmd - self._vd) * alpha
-                self._xd = self._xd + self._vd * dt
-        if self._phase == "place":
-            self._vd = np.zeros(3)
-            elapsed = t - self._phase_t0
-            if self.strategy == "aided":
-                self._f_lp = self._f_lp + (self._force - self._f_lp) * alpha
+            if self._phase == "follow":
+                if self._should_declutch(t, self.perception_period):
+                    self.n_declutch += 1
+                    self._enter_place(t)
+            elif self.strategy == "aided" and t - self._phase_t0 >= p.reaction_time and v.hip_new_h is not None:
                 target = v.hip_new_h
-                if elapsed >= p.reaction_time and target is not None:
-                    dist = max(float(np.linalg.norm(self._hand - target)), float(np.linalg.norm(self._xd - target)))
-                    if self._recouple_tol is None:
-                        tol = 0.5 * p.target_width
-                        if self._early:
-                            tol = max(tol, p.early_recouple_fraction * dist)
-                        self._recouple_tol = tol
-                    if dist <= self._recouple_tol:
-                        if self._early and self._recouple_tol > 0.5 * p.target_width:
-                            self.n_early_recouple += 1
-                        self._enter_follow(t)
-                    else:
-                        f = self._f_lp
-                        fn = float(np.linalg.norm(f))
-                        if fn > 1e-9:
-                            self._xd = self._xd + f * (p.speed * min(1.0, fn / p.follow_force) / fn) * dt
+                dist = max(float(np.linalg.norm(self._hand - target)), float(np.linalg.norm(self._xd - target)))
+                if self._recouple_tol is None:
+                    tol = 0.5 * p.target_width
+                    if self._early:
+                        tol = max(tol, p.early_recouple_fraction * dist)
+                    self._recouple_tol = tol
+                if dist <= self._recouple_tol:
+                    if self._recouple_tol > 0.5 * p.target_width:
+                        self.n_early_recouple += 1
+                    self._enter_follow(t)
+        # motion of the intended hand position, every tick
+        if self._phase == "follow":
+            if self._carrot_h is not None:
+                d = self._carrot_h - self._xd
+                dist = math.sqrt(float(d @ d))
+                if dist > 1e-12:
+                    v_cmd = d * (min(p.speed, dist / p.lag) / dist)
+                    self._vd += (v_cmd - self._vd) * alpha
+                else:
+                    self._vd *= 1.0 - alpha
+                self._xd += self._vd * dt
+        elif self.strategy == "aided":
+            self._f_lp += (self._force - self._f_lp) * alpha
+            if t - self._phase_t0 >= p.reaction_time:
+                # crossover-model follower: displacement read from the felt force (F / k_guide),
+                # nulled at the crossover frequency w_c = 0.5 / lag, speed-limited
+                f = self._f_lp
+                v_int = f * self._follow_gain
+                vn = math.sqrt(float(v_int @ v_int))
+                if vn > p.speed:
+                    v_int *= p.speed / vn
+                self._xd += v_int * dt
+        elif t - self._phase_t0 >= p.decision_time:
+            if self._move is None:
+                x0 = self._xd.copy()
+                x1 = self._unaided_target()
+                self._move = (x0, x1, t, p.fitts_time(float(np.linalg.norm(x1 - x0))))
+            x0, x1, t0, mt = self._move
+            if t - t0 >= mt:
+                self._xd = x1.copy()
+                self._enter_follow(t)
             else:
-                if elapsed >= p.decision_time:
-                    if self._move is None:
-                        x0 = self._xd.copy()
-                        x1 = self._unaided_target()
-                        amp = float(np.linalg.norm(x1 - x0))
-                        self._move = (x0, x1, t, p.fitts_time(amp))
-                    x0, x1, t0, mt = self._move
-                    self._xd = x0 + (x1 - x0) * _min_jerk((t - t0) / mt)
-                    if t - t0 >= mt:
-                        self._xd = x1.copy()
-                        self._enter_follow(t)
+                self._xd = x0 + (x1 - x0) * _min_jerk((t - t0) / mt)
         # the arm's impedance to the rendered force: m ë + B ė + K e = F (semi-implicit Euler)
-        acc = (self._force - p.hand_damping * self._ev - p.hand_stiffness * self._e) / p.hand_mass
-        self._ev = self._ev + acc * dt
-        self._e = self._e + self._ev * dt
-        np.clip(self._xd, self._lo, self._hi, out=self._xd)
-        self._hand = np.clip(self._xd + self._e, self._lo, self._hi)
+        F = self._force
+        if self._impedance_active or F[0] != 0.0 or F[1] != 0.0 or F[2] != 0.0:
+            acc = (F - p.hand_damping * self._ev - p.hand_stiffness * self._e) * (1.0 / p.hand_mass)
+            self._ev += acc * dt
+            self._e += self._ev * dt
+            self._impedance_active = bool(float(self._e @ self._e) > 1e-18 or float(self._ev @ self._ev) > 1e-16)
+            hand = self._xd + self._e
+        else:
+            hand = self._xd.copy()
+        lo, hi = self._lo, self._hi
+        xd = self._xd
+        if xd[0] < lo[0] or xd[1] < lo[1] or xd[2] < lo[2] or xd[0] > hi[0] or xd[1] > hi[1] or xd[2] > hi[2]:
+            np.clip(xd, lo, hi, out=xd)
+        if hand[0] < lo[0] or hand[1] < lo[1] or hand[2] < lo[2] or hand[0] > hi[0] or hand[1] > hi[1] or hand[2] > hi[2]:
+            np.clip(hand, lo, hi, out=hand)
+        self._hand = hand
         # stylus orientation: first-order lag towards the target, updated at the perception rate
         if t - self._t_rot >= self.perception_period:
             self._t_rot = t

@@ -13,6 +13,7 @@ failure (CONVENTIONS: a numerical fault never becomes a motion command).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -22,6 +23,15 @@ from teleresync import _checks
 from teleresync.scenes.model import Robot
 
 _LOCAL = pin.ReferenceFrame.LOCAL
+
+try:  # numpy's solver kernel without the Python-side checks of np.linalg.solve (1 µs vs 5 µs)
+    from numpy.linalg import _umath_linalg as _ul
+
+    def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _ul.solve1(A, b)
+
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _solve = np.linalg.solve
 
 
 class StepResult(NamedTuple):
@@ -72,16 +82,19 @@ class RobotFollower:
             T_err = d.oMf[self.fid].actInv(T_w_target)
             err = pin.log6(T_err).vector
             J = pin.Jlog6(T_err) @ pin.getFrameJacobian(m, d, self.fid, _LOCAL)
-            dq = J.T @ np.linalg.solve(J @ J.T + self._damp, err)
+            dq = J.T @ _solve(J @ J.T + self._damp, err)
         except (np.linalg.LinAlgError, ValueError, RuntimeError, FloatingPointError):
             return StepResult(False, float("nan"), float("nan"), False)
-        peak = float(np.max(np.abs(dq)))
-        if not np.isfinite(peak):
+        peak = float(np.abs(dq).max())
+        if not peak < math.inf:  # NaN or infinite: a numerical fault never moves the robot
             return StepResult(False, float("nan"), float("nan"), False)
         if peak > self.max_dq:
             dq *= self.max_dq / peak
         q_new = q + dq if self._same_space else pin.integrate(m, q, dq)
-        q_new = np.minimum(np.maximum(q_new, self._qlo), self._qhi)
-        at_limit = bool(np.any(q_new <= self._lo) or np.any(q_new >= self._hi))
+        lo, hi = self._qlo, self._qhi
+        at_limit = bool((q_new <= self._lo).any() or (q_new >= self._hi).any())
+        if at_limit:
+            q_new = np.minimum(np.maximum(q_new, lo), hi)
         self.q = q_new
-        return StepResult(True, float(np.sqrt(err[0] ** 2 + err[1] ** 2 + err[2] ** 2)), float(np.sqrt(err[3] ** 2 + err[4] ** 2 + err[5] ** 2)), at_limit)
+        e0, e1, e2, e3, e4, e5 = err.tolist()
+        return StepResult(True, math.sqrt(e0 * e0 + e1 * e1 + e2 * e2), math.sqrt(e3 * e3 + e4 * e4 + e5 * e5), at_limit)

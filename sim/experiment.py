@@ -1,0 +1,441 @@
+"""The with/without-aid experiment of Section VI: N simulated operators × conditions, in parallel.
+
+Conditions: ``aided`` (the re-synchronization aid: Algorithm 1 + guiding force) and the
+unaided strategies ``centre`` and ``opposite``. Every operator does every condition; half do
+the aided condition first (counterbalancing, recorded, although a simulated operator does not
+learn: each run's noise comes from its own seed, so order has no effect).
+
+Seeds: operator ``i``'s parameters come from ``SeedSequence([seed, i])``; the run of operator
+``i`` in condition ``c`` uses ``SeedSequence([seed, i, 1 + index of c])`` for its noise.
+
+The path is planned once in the parent; workers get a :class:`SimTask` (numpy arrays only)
+and the scene name, load the scene once each, and run trials. Statistics: mean ± 95%
+confidence half-width from the t-distribution (``scipy.stats.t``); reductions are computed
+from the condition means and, per operator, as paired differences.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import Callable, Optional, Sequence, Union
+
+import numpy as np
+import pinocchio as pin
+from scipy import stats
+
+from teleresync import _checks
+from teleresync.errors import InputError
+from teleresync.scenes import device_preset, device_presets, load_scene
+from teleresync.scenes.model import DeviceSpec, Scene
+from teleresync.sim.device import write_text_atomic
+from teleresync.sim.loop import LoopOptions, SimContext, run_trial
+from teleresync.sim.operator import STRATEGIES, UNAIDED, OperatorRanges, SimulatedOperator
+from teleresync.sim.task import SimTask
+
+log = logging.getLogger(__name__)
+
+#: The paper's reported reductions (Section VI).
+PAPER_TIME_REDUCTION = (0.20, 0.35)
+PAPER_RESYNC_REDUCTION = 0.25
+METRICS = ("time_s", "n_resyncs", "deviation_mean_m", "deviation_max_m", "n_collisions")
+
+
+def mean_ci(values: Sequence[float], confidence: float = 0.95) -> tuple[float, float]:
+    """(mean, half-width of the ``confidence`` interval) with the t-distribution; half-width NaN if n < 2."""
+    x = np.asarray(values, dtype=float)
+    if len(x) == 0:
+        return float("nan"), float("nan")
+    m = float(x.mean())
+    if len(x) < 2:
+        return m, float("nan")
+    sd = float(x.std(ddof=1))
+    return m, float(stats.t.ppf(0.5 + confidence / 2.0, len(x) - 1) * sd / math.sqrt(len(x)))
+
+
+# ---------------------------------------------------------------- worker side
+
+_CTX: Optional[SimContext] = None
+_SETUP: dict = {}
+
+
+def _context_kwargs(device: Optional[DeviceSpec], translation_scale: Optional[float], camera: Optional[str]) -> dict:
+    return {"device": device, "translation_scale": translation_scale, "camera": camera}
+
+
+def _init_worker(scene_ref: str, task: SimTask, ctx_kwargs: dict, options: LoopOptions, log_dir: Optional[str], scene=None) -> None:
+    global _CTX, _SETUP
+    logging.getLogger("teleresync").setLevel(logging.WARNING)
+    sc = scene if scene is not None else load_scene(scene_ref)
+    _CTX = SimContext(sc, task, **ctx_kwargs)
+    _SETUP = {"options": options, "log_dir": log_dir}
+
+
+def _run_spec(spec: dict) -> dict:
+    ctx = _CTX
+    assert ctx is not None
+    options: LoopOptions = _SETUP["options"]
+    ranges = OperatorRanges(**{k: tuple(v) for k, v in spec["ranges"].items()})
+    params = ranges.sample(np.random.default_rng(np.random.SeedSequence([spec["seed"], spec["operator"]])))
+    cond = spec["condition"]
+    rng = np.random.default_rng(np.random.SeedSequence([spec["seed"], spec["operator"], 1 + STRATEGIES.index(cond)]))
+    op = SimulatedOperator(params, cond, ctx.task, ctx.device, rng)
+    res = run_trial(ctx, op, aided=(cond == "aided"), options=options)
+    out = {
+        "operator": spec["operator"],
+        "condition": cond,
+        "order": spec["order"],
+        "params": params.to_dict(),
+        "metrics": res.metrics(),
+        "placement_times_s": [round(x, 4) for x in op.placement_times],
+        "n_comfort_declutch": op.n_comfort_declutch,
+        "n_early_recouple": op.n_early_recouple,
+    }
+    if _SETUP["log_dir"]:
+        name = f"trial_{spec['operator']:03d}_{cond}.json"
+        doc = {
+            "format": 1,
+            "scene": ctx.task.scene,
+            "camera": ctx.camera,
+            "translation_scale": ctx.translation_scale,
+            "rotation_scale": ctx.rotation_scale,
+            "device": {"name": ctx.device.name, "box_lo": list(map(float, ctx.device.box_lo)), "box_hi": list(map(float, ctx.device.box_hi))},
+            "dt": options.dt,
+            "log_period": options.log_period,
+            **{k: v for k, v in out.items()},
+            "log": res.log.to_dict(),
+        }
+        write_text_atomic(Path(_SETUP["log_dir"]) / name, json.dumps(doc))
+        out["log_file"] = name
+    return out
+
+
+# ---------------------------------------------------------------- result
+
+
+@dataclass
+class ExperimentResult:
+    """All trials of one experiment and their statistics.
+
+    Attributes:
+        scene: scene name. camera, translation_scale, device: the setting. seed, n_operators.
+        conditions: conditions run, in table order ("aided" first). lower_bound: re-syncs of the
+        optimal cover (exact follower). path_length_m, path_points: the planned path.
+        trials: one dict per run: operator, condition, order, params, metrics.
+    """
+
+    scene: str
+    camera: str
+    translation_scale: float
+    device: str
+    seed: int
+    n_operators: int
+    conditions: tuple[str, ...]
+    lower_bound: int
+    path_length_m: float
+    path_points: int
+    trials: list[dict] = field(default_factory=list)
+    ranges: dict = field(default_factory=dict)
+    options: dict = field(default_factory=dict)
+    wall_s: float = 0.0
+
+    def values(self, condition: str, metric: str) -> np.ndarray:
+        """The metric over operators for one condition, ordered by operator."""
+        rows = sorted((t for t in self.trials if t["condition"] == condition), key=lambda t: t["operator"])
+        return np.array([float(t["metrics"][metric]) for t in rows])
+
+    def summary(self) -> dict:
+        """Per condition: mean and 95% CI half-width of each metric, completion count."""
+        out = {}
+        for c in self.conditions:
+            d = {}
+            for m in METRICS:
+                mean, half = mean_ci(self.values(c, m))
+                d[m] = {"mean": mean, "ci95": half}
+            done = [t["metrics"]["completed"] for t in self.trials if t["condition"] == c]
+            d["completed"] = int(sum(bool(x) for x in done))
+            d["n"] = len(done)
+            out[c] = d
+        return out
+
+    def reductions(self) -> dict:
+        """For each unaided strategy: relative reduction of mean time and mean re-syncs with the aid,
+        and the paired per-operator reduction (mean ± 95% CI)."""
+        out = {}
+        if "aided" not in self.conditions:
+            return out
+        for c in self.conditions:
+            if c == "aided":
+                continue
+            r = {}
+            for m in ("time_s", "n_resyncs"):
+                a, u = self.values("aided", m), self.values(c, m)
+                mu = float(u.mean())
+                rel = (mu - float(a.mean())) / mu if mu > 0 else float("nan")
+                paired = (u - a) / np.where(u > 0, u, np.nan)
+                pm, ph = mean_ci(paired[np.isfinite(paired)])
+                r[m] = {"reduction": rel, "paired_mean": pm, "paired_ci95": ph}
+            out[c] = r
+        return out
+
+    def table_rows(self) -> list[list[str]]:
+        """Rows for the CLI table: condition, time, re-syncs, lower bound, deviation, collisions, completed."""
+        s = self.summary()
+        rows = []
+        for c in self.conditions:
+            d = s[c]
+            label = "aided" if c == "aided" else f"unaided ({c})"
+            rows.append(
+                [
+                    label,
+                    _pm(d["time_s"], 1),
+                    _pm(d["n_resyncs"], 1),
+                    str(self.lower_bound),
+                    f"{1e3 * d['deviation_mean_m']['mean']:.1f} / {1e3 * d['deviation_max_m']['mean']:.0f}",
+                    _pm(d["n_collisions"], 1),
+                    f"{d['completed']}/{d['n']}",
+                ]
+            )
+        return rows
+
+    def closing_line(self) -> str:
+        """One sentence comparing the reductions with the paper's 20–35% (time) and >25% (re-syncs)."""
+        red = self.reductions()
+        if not red:
+            return "no aided condition run: no reduction to compare with the paper"
+        parts = []
+        for c, r in red.items():
+            parts.append(f"vs {c}: time {100 * r['time_s']['reduction']:+.0f}%, re-syncs {100 * r['n_resyncs']['reduction']:+.0f}%")
+        lo, hi = PAPER_TIME_REDUCTION
+        return (
+            "reduction with the aid (positive = aid better): " + "; ".join(parts)
+            + f". Paper (human users): time {100 * lo:.0f}–{100 * hi:.0f}%, re-syncs >{100 * PAPER_RESYNC_REDUCTION:.0f}%."
+        )
+
+    def to_dict(self) -> dict:
+        return {
+            "format": 1,
+            "scene": self.scene,
+            "camera": self.camera,
+            "translation_scale": self.translation_scale,
+            "device": self.device,
+            "seed": self.seed,
+            "n_operators": self.n_operators,
+            "conditions": list(self.conditions),
+            "lower_bound_resyncs": self.lower_bound,
+            "path_length_m": self.path_length_m,
+            "path_points": self.path_points,
+            "wall_s": self.wall_s,
+            "summary": _jsonable(self.summary()),
+            "reductions": _jsonable(self.reductions()),
+            "paper": {"time_reduction": list(PAPER_TIME_REDUCTION), "resync_reduction_min": PAPER_RESYNC_REDUCTION},
+            "closing": self.closing_line(),
+            "operator_ranges": self.ranges,
+            "loop_options": self.options,
+            "trials": _jsonable(self.trials),
+        }
+
+    def to_json(self, path: Union[str, os.PathLike, None] = None) -> str:
+        """The JSON text; also written atomically to ``path`` if given."""
+        text = json.dumps(self.to_dict(), indent=1)
+        if path is not None:
+            write_text_atomic(path, text)
+        return text
+
+
+def _pm(d: dict, nd: int) -> str:
+    m, h = d["mean"], d["ci95"]
+    return f"{m:.{nd}f} ± {h:.{nd}f}" if np.isfinite(h) else f"{m:.{nd}f}"
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, (np.floating, float)):
+        return None if not np.isfinite(x) else float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, np.bool_):
+        return bool(x)
+    return x
+
+
+# ---------------------------------------------------------------- entry points
+
+
+def _scene_ref(scene: Union[str, Scene]) -> tuple[str, Optional[Scene]]:
+    if isinstance(scene, Scene):
+        return (scene.source or scene.name), scene
+    if isinstance(scene, (str, os.PathLike)):
+        return str(scene), None
+    raise InputError(f"scene: expected a scene name, a YAML path or a Scene, got {type(scene).__name__}")
+
+
+def write_task(task: SimTask, path: Union[str, os.PathLike]) -> Path:
+    """Write the task path (points, frames as [x, y, z, qx, qy, qz, qw], joints) as JSON, atomically."""
+    frames = [pin.SE3ToXYZQUAT(task.T_w_tcp(i)).round(9).tolist() for i in range(task.n)]
+    doc = {"format": 1, "scene": task.scene, "tcp_path": frames, "joint_path": np.round(task.joint_path, 9).tolist(),
+           "waypoint_indices": [int(i) for i in task.waypoint_indices], "length_m": task.length_m}
+    return write_text_atomic(path, json.dumps(doc))
+
+
+def run_experiment(
+    scene: Union[str, Scene],
+    path,
+    *,
+    trials: int = 10,
+    seed: int = 0,
+    strategies: Sequence[str] = UNAIDED,
+    workers: Optional[int] = None,
+    progress: Optional[Callable[[int, int], None]] = None,
+    log_dir: Union[str, os.PathLike, None] = None,
+    ranges: OperatorRanges = OperatorRanges(),
+    options: LoopOptions = LoopOptions(),
+    device: Union[str, DeviceSpec, None] = None,
+    translation_scale: Optional[float] = None,
+    camera: Optional[str] = None,
+) -> ExperimentResult:
+    """Run ``trials`` simulated operators in the aided condition and each unaided strategy.
+
+    Args:
+        scene: scene name, YAML path, or a loaded Scene (its ``source`` is reloaded in workers).
+        path: the planned path (:class:`~teleresync.planner.PlannedPath`) or a :class:`SimTask`.
+        trials: number of operators (each runs every condition), >= 1.
+        seed: experiment seed (operator parameters and trial noise; see the module docstring).
+        strategies: unaided strategies to run, a subset of ("centre", "opposite").
+        workers: processes (default: the available cores); 1 runs in this process.
+        progress: called as ``progress(done, total)`` after each run.
+        log_dir: folder for one JSON log per run (docs/run-log.md) plus ``task.json``.
+        ranges: operator parameter ranges. options: loop options.
+        device: a device preset name or DeviceSpec overriding the scene's.
+        translation_scale, camera: overrides of the scene's S_t and active camera.
+    Returns:
+        :class:`ExperimentResult`.
+    """
+    import time
+
+    ref, sc_obj = _scene_ref(scene)
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise InputError(f"trials: got {trials!r}; allowed: an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    strategies = tuple(strategies)
+    for s in strategies:
+        _checks.one_of(s, "strategy", UNAIDED)
+    if not strategies:
+        raise InputError("strategies: expected at least one of centre, opposite, got none")
+    if workers is None:
+        workers = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
+    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
+        raise InputError(f"workers: got {workers!r}; allowed: an integer >= 1")
+    if not isinstance(ranges, OperatorRanges):
+        raise InputError(f"ranges: expected OperatorRanges, got {type(ranges).__name__}")
+    dev = device_preset(device) if isinstance(device, str) else device
+    sc = sc_obj if sc_obj is not None else load_scene(ref)
+    task = path if isinstance(path, SimTask) else SimTask.from_path(ref, path)
+    ctx_kwargs = _context_kwargs(dev, translation_scale, camera)
+    parent_ctx = SimContext(sc, task, **ctx_kwargs)
+    lower = parent_ctx.lower_bound()
+    conditions = ("aided",) + strategies
+    ldir = None
+    if log_dir is not None:
+        ldir = Path(log_dir)
+        ldir.mkdir(parents=True, exist_ok=True)
+        write_task(task, ldir / "task.json")
+    specs = []
+    for i in range(int(trials)):
+        order = list(conditions) if i % 2 == 0 else list(strategies) + ["aided"]
+        for pos, c in enumerate(order):
+            specs.append({"operator": i, "condition": c, "order": pos, "seed": int(seed), "ranges": ranges.to_dict()})
+    total = len(specs)
+    results: list[dict] = []
+    t0 = time.perf_counter()
+    workers = min(int(workers), total)
+    if workers == 1:
+        _init_worker(ref, task, ctx_kwargs, options, None if ldir is None else str(ldir), scene=sc)
+        for k, spec in enumerate(specs):
+            results.append(_run_spec(spec))
+            if progress is not None:
+                progress(k + 1, total)
+    else:
+        with ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(ref, task, ctx_kwargs, options, None if ldir is None else str(ldir))) as ex:
+            futs = [ex.submit(_run_spec, spec) for spec in specs]
+            for k, f in enumerate(as_completed(futs)):
+                results.append(f.result())
+                if progress is not None:
+                    progress(k + 1, total)
+    results.sort(key=lambda r: (r["operator"], conditions.index(r["condition"])))
+    res = ExperimentResult(
+        scene=sc.name, camera=parent_ctx.camera, translation_scale=parent_ctx.translation_scale, device=parent_ctx.device.name,
+        seed=int(seed), n_operators=int(trials), conditions=conditions, lower_bound=int(lower), path_length_m=task.length_m,
+        path_points=task.n, trials=results, ranges=ranges.to_dict(), options=_jsonable(options.__dict__), wall_s=time.perf_counter() - t0,
+    )
+    if ldir is not None:
+        res.to_json(ldir / "experiment.json")
+    return res
+
+
+@dataclass(frozen=True)
+class SensitivityRow:
+    """One variant of the sensitivity study and whether the conclusions survive."""
+
+    factor: str
+    setting: str
+    result: ExperimentResult
+
+    def survives(self) -> dict:
+        """For each unaided strategy: aid reduces mean time / mean re-syncs (True/False)."""
+        return {c: {m: bool(r[m]["reduction"] > 0) for m in ("time_s", "n_resyncs")} for c, r in self.result.reductions().items()}
+
+
+def run_sensitivity(
+    scene: Union[str, Scene],
+    path,
+    *,
+    trials: int = 6,
+    seed: int = 0,
+    strategies: Sequence[str] = UNAIDED,
+    workers: Optional[int] = None,
+    progress: Optional[Callable[[str, int, int], None]] = None,
+    second_scene: Optional[str] = None,
+    second_path=None,
+    options: LoopOptions = LoopOptions(),
+) -> list[SensitivityRow]:
+    """Repeat the experiment across hand speed, translation scale, device preset and a second scene.
+
+    Variants: hand speed slow (0.05–0.10 m/s) and fast (0.20–0.30 m/s); S_t × 0.75 and × 1.5
+    of the scene's; every other device preset; and ``second_scene`` with ``second_path`` (if
+    given). Each variant runs ``trials`` operators with the same seed.
+
+    Returns:
+        One :class:`SensitivityRow` per variant (the baseline first).
+    """
+    ref, sc_obj = _scene_ref(scene)
+    sc = sc_obj if sc_obj is not None else load_scene(ref)
+    base = OperatorRanges()
+    s_t = sc.translation_scale
+    variants: list[tuple[str, str, dict]] = [("baseline", "scene defaults", {})]
+    variants.append(("hand speed", "slow 0.05-0.10 m/s", {"ranges": base.with_range("speed", 0.05, 0.10)}))
+    variants.append(("hand speed", "fast 0.20-0.30 m/s", {"ranges": base.with_range("speed", 0.20, 0.30)}))
+    variants.append(("scale", f"S_t = {0.75 * s_t:g}", {"translation_scale": 0.75 * s_t}))
+    variants.append(("scale", f"S_t = {1.5 * s_t:g}", {"translation_scale": 1.5 * s_t}))
+    for name in device_presets():
+        if name != sc.device.name:
+            variants.append(("device", name, {"device": name}))
+    rows = []
+    for factor, setting, kw in variants:
+        cb = None if progress is None else (lambda d, n, _s=f"{factor}: {setting}": progress(_s, d, n))
+        r = run_experiment(sc, path, trials=trials, seed=seed, strategies=strategies, workers=workers, progress=cb, options=options, **kw)
+        rows.append(SensitivityRow(factor, setting, r))
+    if second_scene is not None and second_path is not None:
+        cb = None if progress is None else (lambda d, n: progress(f"scene: {second_scene}", d, n))
+        r = run_experiment(second_scene, second_path, trials=trials, seed=seed, strategies=strategies, workers=workers, progress=cb, options=options)
+        rows.append(SensitivityRow("scene", str(second_scene), r))
+    return rows
