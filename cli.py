@@ -176,6 +176,122 @@ def resync_cmd(
 # ---------------------------------------------------------------- simulate (issue 5)
 
 
+@app.command("simulate")
+def simulate_cmd(
+    scene: str = typer.Option("pick_place", "--scene", help="Built-in scene name or scene YAML file."),
+    trials: int = typer.Option(10, "--trials", help="Simulated operators; each runs every condition."),
+    seed: int = typer.Option(0, "--seed", help="Experiment seed (operators, noise) and planner seed."),
+    strategy: str = typer.Option("all", "--strategy", help="Unaided strategy: centre, opposite or all."),
+    path: Optional[Path] = typer.Option(None, "--path", help="path.json from `teleresync plan` (default: plan now)."),
+    json_out: Optional[Path] = typer.Option(None, "--json", help="Write every trial's parameters and metrics (atomically)."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Write a bar chart with 95% CIs (PNG/PDF/SVG)."),
+    logs: Optional[Path] = typer.Option(None, "--logs", help="Folder for one JSON log per trial (docs/run-log.md)."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes (default: available cores)."),
+    device: Optional[str] = typer.Option(None, "--device", help="Device preset overriding the scene's."),
+    scale: Optional[float] = typer.Option(None, "--scale", help="Translational scale S_t overriding the scene's."),
+    sensitivity: bool = typer.Option(False, "--sensitivity", help="Also vary hand speed, scale, device (and a second scene)."),
+    second_scene: Optional[str] = typer.Option(None, "--second-scene", help="Second scene for --sensitivity (default: the other built-in)."),
+) -> None:
+    """Simulated operators run the task with and without the re-synchronization aid (Section VI)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from teleresync.planner import load_path, plan_task
+    from teleresync.scenes import builtin_scenes, load_scene
+    from teleresync.sim.experiment import run_experiment, run_sensitivity
+    from teleresync.sim.operator import UNAIDED
+    from teleresync.sim.plot import plot_experiment
+
+    if strategy not in ("all",) + UNAIDED:
+        from teleresync.errors import UnknownNameError
+
+        raise UnknownNameError("--strategy", strategy, ("all",) + UNAIDED)
+    strategies = UNAIDED if strategy == "all" else (strategy,)
+    if trials < 1:
+        raise InputError(f"--trials: got {trials}; allowed: an integer >= 1")
+    for opt, p in (("--json", json_out), ("--plot", plot)):
+        if p is not None and not (Path(p).parent if str(Path(p).parent) else Path(".")).is_dir():
+            raise InputError(f"{opt}: folder {str(Path(p).parent)!r} does not exist")
+    sc = load_scene(scene)
+    if path is not None:
+        planned = load_path(path)
+    else:
+        with console.status(f"planning {sc.name} (seed {seed})..."):
+            planned = plan_task(sc, seed=seed)
+
+    def _table(res, title: str) -> Table:
+        t = Table(title=title)
+        for col in ("condition", "time [s]", "re-syncs", "lower bound", "deviation mean / max [mm]", "collisions", "completed"):
+            t.add_column(col, justify="right")
+        for row in res.table_rows():
+            t.add_row(*row)
+        return t
+
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console, transient=True) as bar:
+        job = bar.add_task("trials", total=trials * (1 + len(strategies)))
+        res = run_experiment(
+            sc, planned, trials=trials, seed=seed, strategies=strategies, workers=workers, log_dir=logs, device=device,
+            translation_scale=scale, progress=lambda d, n: bar.update(job, completed=d, total=n),
+        )
+    console.print(_table(res, (
+        f"{res.scene}: {res.n_operators} simulated operators × {len(res.conditions)} conditions, camera {res.camera}, "
+        f"S_t = {res.translation_scale:g}, {res.device}, path {res.path_length_m:.2f} m (mean ± 95% CI)"
+    )))
+    console.print(res.closing_line())
+    console.print(f"[dim]{len(res.trials)} runs in {res.wall_s:.1f} s wall[/dim]")
+    if json_out is not None:
+        res.to_json(json_out)
+        console.print(f"wrote {json_out}")
+    if plot is not None:
+        plot_experiment(res, plot)
+        console.print(f"wrote {plot}")
+    if logs is not None:
+        console.print(f"wrote {len(res.trials)} trial logs to {logs}/")
+    if sensitivity:
+        other = second_scene
+        if other is None:
+            others = [n for n in builtin_scenes() if n != sc.name]
+            other = others[0] if others else None
+        second_path = None
+        if other is not None:
+            with console.status(f"planning {other} (seed {seed})..."):
+                second_path = plan_task(load_scene(other), seed=seed)
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console, transient=True) as bar:
+            job = bar.add_task("sensitivity", total=1)
+            rows = run_sensitivity(
+                sc, planned, trials=max(2, min(trials, 6)), seed=seed, strategies=strategies, workers=workers,
+                second_scene=other, second_path=second_path,
+                progress=lambda name, d, n: bar.update(job, description=name, completed=d, total=n),
+            )
+        t = Table(title="sensitivity: reduction with the aid (time / re-syncs), positive = aid better")
+        t.add_column("factor")
+        t.add_column("setting")
+        for c in strategies:
+            t.add_column(f"vs {c}", justify="right")
+        t.add_column("lower bound", justify="right")
+        for r in rows:
+            red = r.result.reductions()
+            cells = [f"{100 * red[c]['time_s']['reduction']:+.0f}% / {100 * red[c]['n_resyncs']['reduction']:+.0f}%" for c in strategies]
+            t.add_row(r.factor, r.setting, *cells, str(r.result.lower_bound))
+        console.print(t)
+        for c in strategies:
+            for m, name in (("time_s", "time"), ("n_resyncs", "re-syncs")):
+                ok = [r for r in rows if r.survives()[c][m]]
+                console.print(f"aid reduces {name} vs {c} in {len(ok)}/{len(rows)} variants")
+        if other is None:
+            console.print("[yellow]no second built-in scene: scene variant skipped[/yellow]")
+        if json_out is not None:
+            import json as _json
+
+            from teleresync.sim.device import write_text_atomic
+
+            sens_path = json_out.with_name(json_out.stem + "_sensitivity.json")
+            doc = [{"factor": r.factor, "setting": r.setting, "survives": r.survives(), **r.result.to_dict()} for r in rows]
+            write_text_atomic(sens_path, _json.dumps(doc, indent=1))
+            console.print(f"wrote {sens_path}")
+
+
+
 # ---------------------------------------------------------------- view / figures (issue 6)
 
 

@@ -60,7 +60,7 @@ class LoopOptions:
     log_period: float = 0.01  # tick subsampling of the log [s]
     goal_tolerance: float = 0.01  # TCP distance to the last path point that ends the trial [m]
     ik_error_limit: float = 0.02  # TCP tracking error that counts as an IK failure [m]
-    ik_damping: float = 1e-3  # DLS damping [-]
+    ik_damping: float = 0.02  # DLS damping [-] (0.02 keeps the wrist singularities of the planned UR10 path tame)
     ik_max_dq: float = 0.2  # largest joint step per tick [rad]
     path_guidance: bool = False  # render the path-guidance field while coupled
     record_ticks: bool = False  # keep every tick (commanded TCP, q, clutch, coupled, force) in memory
