@@ -11,7 +11,9 @@ Each tick ``k`` (time ``t = k · dt``):
    else the guide fades out;
 4. send the force to the device;
 5. when coupled, one DLS IK step of the robot towards the commanded TCP. **While decoupled the
-   robot's joints are not stepped at all** (the robot is detached and holds its pose).
+   robot's joints are not stepped at all** (the robot is detached and holds its pose); on a
+   faulty device sample (the session reports a ``fault``) the force is zero and the robot is
+   not stepped either.
 
 Events: the session's couple / decouple / camera / scale / fault, plus ``placement`` (aided:
 Algorithm 1's suggestion), ``ik_failure`` (a numerical fault, or a tracking error above
@@ -167,7 +169,7 @@ class TrialLog:
         hip_new = np.where(np.isfinite(self.hip_new), self.hip_new, np.nan)
         return {
             "t": r(self.t),
-            "hip": r(self.hip),
+            "hip": [[None if v != v else v for v in row] for row in r(self.hip)],
             "clutch": [bool(b) for b in self.clutch],
             "coupled": [bool(b) for b in self.coupled],
             "tcp_cmd": r(self.tcp_cmd),
@@ -235,6 +237,20 @@ def _xyzquat(T: pin.SE3) -> np.ndarray:
     return pin.SE3ToXYZQUAT(T)
 
 
+def _sample_xyzquat(sample) -> np.ndarray:
+    """The sample as [x, y, z, qx, qy, qz, qw]; NaN where a faulty 4x4 sample has no valid pose."""
+    if sample.xyzquat is not None:
+        return np.asarray(sample.xyzquat, dtype=float)
+    T = sample.T_h_hip
+    if isinstance(T, pin.SE3):
+        return pin.SE3ToXYZQUAT(T)
+    M = np.asarray(T, dtype=float)
+    try:
+        return pin.SE3ToXYZQUAT(pin.SE3(M[:3, :3].copy(), M[:3, 3].copy()))
+    except Exception:  # a faulty sample: keep the position, no orientation
+        return np.concatenate([M[:3, 3], np.full(4, np.nan)])
+
+
 def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = LoopOptions()) -> TrialResult:
     """Run one trial of the task with ``device`` until the goal or ``options.max_time``.
 
@@ -300,7 +316,9 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
         if observe is not None:
             observe(view)
         sample = device.read(t)
+        n_ev = len(session.events)
         T_cmd = session.tick(sample.T_h_hip, sample.clutch, t)
+        fault = len(session.events) > n_ev and session.events[-1].kind == "fault"
         coupled = session.coupled
         if k == 0 or coupled != was_coupled:
             if not coupled:
@@ -323,7 +341,8 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
                 else:
                     guide.release()
             was_coupled = coupled
-        p_h = sample.T_h_hip.translation
+        T_h_hip = sample.T_h_hip
+        p_h = T_h_hip.translation if isinstance(T_h_hip, pin.SE3) else np.asarray(T_h_hip, dtype=float)[:3, 3]
         if guide.on or guide.gain > 0.0 or force is not zero:
             force = guide.update(p_h, p_w_tcp=T_cmd.translation)
             fn = float(np.sqrt(force @ force))
@@ -331,12 +350,14 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
                 max_force = fn
             if fn == 0.0 and not guide.on and guide.gain == 0.0:
                 force = zero
+        if fault:  # a numerical fault never becomes a force or a motion command
+            force = zero
         device.command_force(force)
         view.force_h = force
         view.coupled = coupled
         view.T_w_tcp = T_cmd
         view.p_w_tcp = T_cmd.translation
-        if coupled:
+        if coupled and not fault:
             res = robot.step(T_cmd)
             # rising edges with hysteresis: an episode ends below half the error limit / 1 mrad off the limits
             if not ik_bad:
@@ -378,7 +399,7 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
             near, _ = nearest_on_path(ctx.path_prepared, p_tcp)
             dev = float(np.linalg.norm(p_tcp - near))
             L_t.append(t)
-            L_hip.append(sample.xyzquat if sample.xyzquat is not None else _xyzquat(sample.T_h_hip))
+            L_hip.append(_sample_xyzquat(sample))
             L_cl.append(bool(sample.clutch))
             L_cp.append(coupled)
             L_cmd.append(_xyzquat(T_cmd))

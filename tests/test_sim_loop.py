@@ -1,0 +1,204 @@
+"""The simulation loop on the real pick_place path: determinism, detached robot, force bound,
+exact follower = optimal cover, live vs replay, faults, and the experiment runner."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from teleresync.guidance import cover_path
+from teleresync.planner import plan_task
+from teleresync.scenes import load_scene
+from teleresync.sim import (
+    DeviceSample,
+    ExactFollower,
+    LoopOptions,
+    OperatorRanges,
+    Recorder,
+    ReplayDevice,
+    SimContext,
+    SimTask,
+    SimulatedOperator,
+    load_recording,
+    run_trial,
+)
+from teleresync.sim.experiment import run_experiment
+
+SEGMENT = 260  # path points of the short task used by most tests (the start of pick_place)
+
+
+@pytest.fixture(scope="module")
+def world():
+    scene = load_scene("pick_place")
+    path = plan_task(scene, seed=0)
+    full = SimTask.from_path("pick_place", path)
+    seg = SimTask.from_path("pick_place", path, stop=SEGMENT)
+    return {"scene": scene, "path": path, "full": SimContext(scene, full), "seg": SimContext(scene, seg)}
+
+
+def _operator(ctx, strategy, seed):
+    rng = np.random.default_rng(seed)
+    params = OperatorRanges().sample(rng)
+    return SimulatedOperator(params, strategy, ctx.task, ctx.device, rng)
+
+
+REC = LoopOptions(record_ticks=True, max_time=60.0)
+
+
+@pytest.fixture(scope="module")
+def runs(world):
+    ctx = world["seg"]
+    out = {}
+    for strategy in ("aided", "centre", "opposite"):
+        out[strategy] = run_trial(ctx, _operator(ctx, strategy, 7), aided=strategy == "aided", options=REC)
+    return out
+
+
+def test_trials_complete_and_count_resyncs(runs, world):
+    for strategy, r in runs.items():
+        assert r.completed, strategy
+        assert r.n_resyncs >= world["seg"].lower_bound() - 0, strategy
+        kinds = {e.kind for e in r.events}
+        assert {"couple", "decouple", "goal"} <= kinds, strategy
+    assert any(e.kind == "placement" for e in runs["aided"].events)
+    assert not any(e.kind == "placement" for e in runs["centre"].events)
+
+
+def test_loop_is_deterministic_for_a_seed(world, runs):
+    ctx = world["seg"]
+    again = run_trial(ctx, _operator(ctx, "aided", 7), aided=True, options=REC)
+    a, b = runs["aided"], again
+    assert a.metrics() | {"wall_s": 0} == b.metrics() | {"wall_s": 0}
+    for key in ("tcp_cmd", "q", "force", "clutch"):
+        assert np.array_equal(a.ticks_record[key], b.ticks_record[key]), key
+    other = run_trial(ctx, _operator(ctx, "aided", 8), aided=True, options=REC)
+    assert not np.array_equal(a.ticks_record["tcp_cmd"][:2000], other.ticks_record["tcp_cmd"][:2000])
+
+
+def test_robot_never_moves_while_decoupled(runs):
+    for strategy, r in runs.items():
+        rec = r.ticks_record
+        q, coupled = rec["q"], rec["coupled"]
+        held = ~coupled[1:]  # tick k decoupled: q[k] must equal q[k-1]
+        assert held.sum() > 100, strategy
+        assert np.array_equal(q[1:][held], q[:-1][held]), strategy
+        cmd = rec["tcp_cmd"]
+        assert np.array_equal(cmd[1:][held], cmd[:-1][held]), strategy
+
+
+def test_guidance_force_within_device_bound(runs, world):
+    bound = min(world["scene"].device.max_force, runs["aided"].force_bound_n)
+    for strategy, r in runs.items():
+        f = np.linalg.norm(r.ticks_record["force"], axis=1)
+        assert f.max() <= bound + 1e-12, strategy
+    assert np.linalg.norm(runs["aided"].ticks_record["force"], axis=1).max() > 0.5  # the guide did act
+    assert np.linalg.norm(runs["centre"].ticks_record["force"], axis=1).max() == 0.0
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(seed=st.integers(0, 10_000))
+def test_force_bound_over_random_operators_with_path_guidance(world, seed):
+    ctx = world["seg"]
+    opts = LoopOptions(record_ticks=True, max_time=40.0, path_guidance=True)
+    r = run_trial(ctx, _operator(ctx, "aided", seed), aided=True, options=opts)
+    f = np.linalg.norm(r.ticks_record["force"], axis=1)
+    assert f.max() <= min(ctx.device.max_force, r.force_bound_n) + 1e-12
+
+
+@pytest.mark.parametrize("camera", ["front", "back", "side"])
+def test_exact_follower_equals_optimal_cover_full_task(world, camera):
+    scene = world["scene"]
+    ctx = SimContext(scene, world["full"].task, camera=camera)
+    r = run_trial(ctx, ExactFollower(ctx.task, ctx.device), aided=True)
+    lo, hi = ctx.box_vh
+    cover = cover_path(ctx.task.points_w, scene.cameras[camera].R_w_cam, lo, hi)
+    assert r.completed
+    assert r.n_resyncs == len(cover) - 1 == ctx.lower_bound(camera)
+    firsts = [e.data["first"] for e in r.events if e.kind == "placement"]
+    assert firsts == [c.first for c in cover]
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(start=st.integers(0, 1200), length=st.integers(20, 400), scale=st.sampled_from([2.0, 3.0, 6.0]))
+def test_exact_follower_equals_cover_on_random_slices_and_scales(world, start, length, scale):
+    task = SimTask.from_path("pick_place", world["path"], start=start, stop=start + length)
+    ctx = SimContext(world["scene"], task, translation_scale=scale)
+    r = run_trial(ctx, ExactFollower(task, ctx.device), aided=True)
+    assert r.completed
+    assert r.n_resyncs == ctx.lower_bound()
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".json"])
+def test_replay_reproduces_the_live_session(world, tmp_path, suffix):
+    ctx = world["seg"]
+    rec = Recorder(_operator(ctx, "aided", 11))
+    live = run_trial(ctx, rec, aided=True, options=REC)
+    f = rec.save(tmp_path / f"run{suffix}")
+    replay = run_trial(ctx, ReplayDevice(load_recording(f)), aided=True, options=REC)
+    assert np.array_equal(live.ticks_record["tcp_cmd"], replay.ticks_record["tcp_cmd"])
+    assert np.array_equal(live.ticks_record["q"], replay.ticks_record["q"])
+    assert [(e.t, e.kind, e.detail) for e in live.events] == [(e.t, e.kind, e.detail) for e in replay.events]
+    assert live.n_resyncs == replay.n_resyncs and live.time_s == replay.time_s
+
+
+class _Faulty:
+    """Wraps a device and returns NaN samples on ticks [a, b)."""
+
+    def __init__(self, dev, a, b):
+        self.dev, self.a, self.b = dev, a, b
+        self.observe = dev.observe
+
+    def read(self, t):
+        s = self.dev.read(t)
+        if self.a <= round(t * 1000) < self.b:
+            M = s.T_h_hip.homogeneous.copy()
+            M[0, 3] = np.nan
+            return DeviceSample(M, s.clutch)
+        return s
+
+    def command_force(self, f):
+        self.dev.command_force(f)
+
+
+def test_nan_samples_hold_the_robot_and_zero_the_force(world):
+    ctx = world["seg"]
+    for a in (300, 1500):  # decoupled with the aid guiding, then (likely) coupled
+        dev = _Faulty(_operator(ctx, "aided", 5), a, a + 50)
+        r = run_trial(ctx, dev, aided=True, options=REC)
+        rec = r.ticks_record
+        span = slice(a, a + 50)
+        assert np.all(rec["force"][span] == 0.0)
+        assert np.array_equal(rec["q"][span], np.repeat(rec["q"][a - 1 : a], 50, axis=0))
+        assert r.n_faults == 50
+        assert r.completed
+
+
+def test_experiment_parallel_equals_serial_and_writes_logs(world, tmp_path):
+    task = world["seg"].task
+    kw = dict(trials=2, seed=3, strategies=("centre",), options=LoopOptions(max_time=60.0))
+    serial = run_experiment(world["scene"], task, workers=1, **kw)
+    par = run_experiment("pick_place", task, workers=2, log_dir=tmp_path, **kw)
+    strip = lambda res: [{k: v for k, v in t.items() if k != "log_file"} | {"metrics": {**t["metrics"], "wall_s": 0}} for t in res.trials]
+    assert strip(serial) == strip(par)
+    assert {(t["operator"], t["condition"], t["order"]) for t in par.trials} == {(0, "aided", 0), (0, "centre", 1), (1, "centre", 0), (1, "aided", 1)}
+    doc = json.loads((tmp_path / "experiment.json").read_text())
+    assert len(doc["trials"]) == 4 and all("params" in t and "metrics" in t for t in doc["trials"])
+    log = json.loads((tmp_path / "trial_000_aided.json").read_text())
+    assert len(log["log"]["t"]) == len(log["log"]["q"]) > 10 and log["log"]["events"]
+    assert (tmp_path / "task.json").exists()
+    rows = par.table_rows()
+    assert [r[0] for r in rows] == ["aided", "unaided (centre)"] and rows[0][3] == str(world["seg"].lower_bound())
+    assert "20–35%" in par.closing_line()
+
+
+def test_cli_simulate_bad_input_exits_2(capsys):
+    from teleresync.cli import main
+
+    assert main(["simulate", "--strategy", "sideways", "--trials", "1"]) == 2
+    err = capsys.readouterr().err
+    assert "sideways" in err and "opposite" in err and "Traceback" not in err
+    assert main(["simulate", "--trials", "1", "--json", "/nonexistent/dir/x.json"]) == 2
