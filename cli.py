@@ -117,10 +117,6 @@ def resync_cmd(
     seed: int = typer.Option(0, "--seed", help="Planner seed when planning (no --path)."),
 ) -> None:
     """Cover the planned TCP path with avatar workspaces (Algorithm 1) and rank cameras × scales."""
-    import json
-    import os
-    import tempfile
-
     from rich.table import Table
 
     from teleresync.guidance.report import resync_report
@@ -157,19 +153,9 @@ def resync_cmd(
         r.add_row(row["camera"], f"{row['scale']:g}", str(row["resyncs"]) if row["feasible"] else "infeasible (densify)", ext)
     console.print(r)
     if json_out is not None:
-        json_out = Path(json_out)
-        folder = json_out.parent if str(json_out.parent) else Path(".")
-        if not folder.is_dir():
-            raise InputError(f"--json: folder {str(folder)!r} does not exist")
-        fd, tmp = tempfile.mkstemp(prefix=f".{json_out.name}.", suffix=".tmp", dir=folder)
-        try:
-            with os.fdopen(fd, "w") as fh:
-                json.dump(rep, fh, indent=2)
-            os.replace(tmp, json_out)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        from teleresync._io import write_json_atomic
+
+        write_json_atomic(json_out, rep, field="--json", indent=2)
         console.print(f"wrote {json_out}")
 
 
@@ -381,6 +367,111 @@ def figures_cmd(
 
 
 # ---------------------------------------------------------------- demo (issue 7)
+
+
+@app.command("demo")
+def demo_cmd(
+    out: Path = typer.Option(Path("teleresync-demo"), "--out", help="Output folder (created if missing)."),
+    scene: str = typer.Option("pick_place", "--scene", help="Built-in scene name or YAML file."),
+    trials: int = typer.Option(10, "--trials", help="Simulated operators per condition."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the planner and of the simulated operators."),
+    workers: Optional[int] = typer.Option(None, "--workers", help="Worker processes for the trials (default: available cores)."),
+    view: bool = typer.Option(False, "--view", help="Open the live meshcat view at the end."),
+    port: int = typer.Option(7000, "--port", help="Port of the live view (with --view) on 127.0.0.1."),
+) -> None:
+    """The whole method end to end: plan, cover + suggestion, aided vs unaided simulation, figures, 3-D view."""
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.table import Table
+
+    from teleresync._io import write_json_atomic
+    from teleresync.guidance.report import resync_report
+    from teleresync.planner import plan_task
+    from teleresync.scenes import load_scene
+    from teleresync.sim.experiment import run_experiment
+    from teleresync.sim.operator import UNAIDED
+    from teleresync.viz import build_view
+    from teleresync.viz.figures import all_figures
+    from teleresync.viz.runlog import load_run
+    from teleresync.viz.server import check_port, serve
+
+    if trials < 1:
+        raise InputError(f"--trials: got {trials}; allowed: an integer >= 1")
+    if view:
+        check_port(port)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {str(out)!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    t_start = time.perf_counter()
+    written: list[tuple[str, Path]] = []
+
+    def step(n: int, text: str) -> None:
+        console.print(f"[bold cyan]{n}/5[/] {text}  [dim]({time.perf_counter() - t_start:.1f} s)[/]")
+
+    sc = load_scene(scene)
+    step(1, f"planning {sc.name}: {sc.robot.name}, {len(sc.waypoints)} waypoints, OMPL RRTConnect, seed {seed}")
+    with console.status("planning..."):
+        planned = plan_task(sc, seed=seed)
+    written.append(("planned path", planned.save(out / "path.json")))
+    console.print(
+        f"    {len(planned.segments)} segments in {planned.planning_time_s:.2f} s, TCP path {planned.length_m:.2f} m, "
+        f"{len(planned)} points, dense re-check collision-free"
+    )
+
+    step(2, f"optimal workspace cover (Algorithm 1) and camera × scale suggestion, device {sc.device.name}")
+    rep = resync_report(sc, planned.points_w)
+    written.append(("cover + ranking", write_json_atomic(out / "cover.json", rep)))
+    best = rep["ranking"][0]
+    console.print(
+        f"    camera {rep['camera']}, S_t = {rep['scale']:g}: {len(rep['workspaces'])} workspaces, "
+        f"{rep['resyncs']} re-syncs at least; best suggestion: camera {best['camera']}, S_t = {best['scale']:g} "
+        f"({best['resyncs']} re-syncs)"
+    )
+
+    step(3, f"simulated operators: {trials} × (aided, unaided {' / '.join(UNAIDED)}), 1 kHz loop, IK-following robot")
+    with Progress(TextColumn("    {task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=console, transient=True) as bar:
+        job = bar.add_task("trials", total=trials * (1 + len(UNAIDED)))
+        res = run_experiment(sc, planned, trials=trials, seed=seed, strategies=UNAIDED, workers=workers,
+                             log_dir=out / "runs", progress=lambda done, total: bar.update(job, completed=done))
+    written.append(("results", res.to_json(out / "results.json") and out / "results.json"))
+    written.append(("run logs", out / "runs"))
+    table = Table(title=f"{sc.name}: {trials} simulated operators per condition (mean ± 95% CI)")
+    for col in ("condition", "time [s]", "re-syncs", "lower bound", "deviation mean / max [mm]", "collisions", "completed"):
+        table.add_column(col, justify="right")
+    for row in res.table_rows():
+        table.add_row(*row)
+
+    step(4, "figures (Figs. 3-7 analogues and the results chart)")
+    with console.status("drawing..."):
+        metas = all_figures(sc, planned, out / "figures", results=out / "results.json")
+    written.append((f"{len(metas)} figures", out / "figures"))
+
+    step(5, "3-D view: cell, path, cover, force field and one aided run (static meshcat HTML)")
+    aided = next((t for t in res.trials if t["condition"] == "aided" and t.get("log_file")), None)
+    trace = load_run(out / "runs" / aided["log_file"], sc) if aided is not None else None
+    with console.status("building the view..."):
+        rec, info = build_view(sc, planned, run=trace)
+        written.append(("3-D view", rec.save_html(out / "scene.html", title=f"teleresync: {sc.name}")))
+
+    console.print(table)
+    console.print(res.closing_line())
+    files = Table(title=f"written in {time.perf_counter() - t_start:.1f} s")
+    files.add_column("what")
+    files.add_column("file")
+    for what, p in written:
+        files.add_row(what, str(p))
+    console.print(files)
+    console.print(f"open {out / 'scene.html'} in a browser (no server needed); see the figures in {out / 'figures'}")
+    if view:
+        try:
+            serve(rec, port, on_ready=lambda url: console.print(f"meshcat view at {url}  (Ctrl-C to stop)"))
+        except KeyboardInterrupt:
+            pass
+        console.print("view stopped")
+
+
 
 
 # ---------------------------------------------------------------- entry point

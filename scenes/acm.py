@@ -30,7 +30,6 @@ import hashlib
 import json
 import logging
 import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Optional
@@ -38,6 +37,7 @@ from typing import Optional
 import numpy as np
 import pinocchio as pin
 
+from teleresync._io import write_json_atomic
 from teleresync.errors import InputError
 
 log = logging.getLogger(__name__)
@@ -158,14 +158,7 @@ def _write_cache(path: Path, acm: ACM) -> None:
             "disabled": [[a, b, r] for (a, b), r in sorted(acm.disabled.items())],
             "counts": [[a, b, c] for (a, b), c in sorted(acm.counts.items())],
         }
-        fd, tmp = tempfile.mkstemp(prefix=path.name, suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as f:
-                json.dump(payload, f, indent=1)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_json_atomic(path, payload, field="ACM cache")
     except OSError as exc:  # a read-only home must not stop the robot from loading
         log.warning("could not write ACM cache %s: %s", path, exc)
 

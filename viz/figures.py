@@ -11,7 +11,6 @@ from __future__ import annotations
 import json
 import logging
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -24,6 +23,7 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from teleresync import _checks  # noqa: E402
+from teleresync._io import atomic_path  # noqa: E402
 from teleresync.errors import InputError  # noqa: E402
 from teleresync.guidance import cover_path, guidance_force, place_workspace, vh_axes  # noqa: E402
 from teleresync.mapping import unscale_position  # noqa: E402
@@ -57,16 +57,8 @@ def _save(fig, out: Path, name: str, summary: str, counts: dict) -> FigureMeta:
     """Save ``fig`` as ``out/name.png`` atomically and close it."""
     out.mkdir(parents=True, exist_ok=True)
     path = out / f"{name}.png"
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}.", suffix=".png", dir=out)
-    os.close(fd)
-    try:
+    with atomic_path(path, field="--out", suffix=".png") as tmp:
         fig.savefig(tmp, dpi=DPI, format="png")
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
     w, h = (int(round(v)) for v in fig.get_size_inches() * DPI)
     plt.close(fig)
     log.info("wrote %s (%s)", path, summary)

@@ -14,12 +14,13 @@ from __future__ import annotations
 import base64
 import logging
 import os
-import tempfile
 from pathlib import Path
 
 import meshcat
 import umsgpack
 from meshcat.servers.tree import SceneTree, find_node, walk
+
+from teleresync._io import write_text_atomic
 
 log = logging.getLogger(__name__)
 
@@ -137,29 +138,6 @@ class SceneRecorder:
     def save_html(self, path: str | os.PathLike, title: str = "teleresync") -> Path:
         """Write :meth:`static_html` to ``path`` atomically (temp file in the same folder + ``os.replace``)."""
         return write_text_atomic(path, self.static_html(title))
-
-
-def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` atomically; the folder must exist."""
-    from teleresync.errors import InputError
-
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"output file {str(path)!r}: folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
 
 
 def recording_visualizer() -> tuple[meshcat.Visualizer, SceneRecorder]:

@@ -122,7 +122,7 @@ class RunTrace:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write ``run.json`` atomically."""
-        from teleresync.viz.recorder import write_text_atomic
+        from teleresync._io import write_text_atomic
 
         return write_text_atomic(path, json.dumps(self.to_dict()))
 

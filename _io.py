@@ -1,0 +1,63 @@
+"""Atomic file output: write to a temporary file in the same folder, then rename.
+
+An interrupted or failing run never leaves a half-written file under the final name: the
+temporary file is removed on any error, and ``os.replace`` is atomic on POSIX and Windows.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Union
+
+from teleresync.errors import InputError
+
+PathLike = Union[str, os.PathLike]
+
+
+def _folder(path: Path, field: str) -> Path:
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise InputError(f"{field}: folder {str(folder)!r} does not exist (for {str(path)!r})")
+    return folder
+
+
+@contextmanager
+def atomic_path(path: PathLike, *, field: str = "output", suffix: str = ".tmp") -> Iterator[Path]:
+    """Yield a temporary path next to ``path``; on success rename it to ``path``, else delete it.
+
+    Args:
+        path: the final file name. Its folder must exist (``InputError`` naming ``field`` otherwise).
+        field: the option or argument name used in the error message.
+        suffix: suffix of the temporary file (some writers, e.g. matplotlib, pick the format by it).
+    """
+    path = Path(path)
+    folder = _folder(path, field)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def write_text_atomic(path: PathLike, text: str, *, field: str = "output") -> Path:
+    """Write ``text`` (UTF-8) to ``path`` atomically; return the path."""
+    with atomic_path(path, field=field) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+def write_json_atomic(path: PathLike, data: Any, *, field: str = "output", indent: int | None = 1) -> Path:
+    """Write ``data`` as JSON to ``path`` atomically; return the path."""
+    return write_text_atomic(path, json.dumps(data, indent=indent), field=field)
