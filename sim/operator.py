@@ -206,12 +206,14 @@ class SimulatedOperator:
         self._outer = self._centre + 0.75 * self._half, self._centre - 0.75 * self._half
         self._xd = self._centre.copy()
         self._vd = np.zeros(3)
-        self._e = np.zeros(3)
-        self._ev = np.zeros(3)
-        self._hand = self._centre.copy()
+        self._e = [0.0, 0.0, 0.0]
+        self._ev = [0.0, 0.0, 0.0]
+        self._hand = self._centre.tolist()
+        self._lo_t = tuple(self._lo.tolist())
+        self._hi_t = tuple(self._hi.tolist())
         self._R = np.eye(3)
         self._R_target = np.eye(3)
-        self._quat = np.array([0.0, 0.0, 0.0, 1.0])
+        self._quat = (0.0, 0.0, 0.0, 1.0)
         self._force = np.zeros(3)
         self._f_lp = np.zeros(3)
         self._impedance_active = False
@@ -236,6 +238,7 @@ class SimulatedOperator:
         self._amp = np.full(3, p.tremor_amplitude)
         self._w = 2.0 * math.pi * p.tremor_frequency * rng.uniform(0.95, 1.05, 3)
         self._phi = rng.uniform(0.0, 2.0 * math.pi, 3)
+        self._w_t, self._phi_t, self._amp_f = tuple(self._w.tolist()), tuple(self._phi.tolist()), float(p.tremor_amplitude)
         #: counters for the trial record
         self.n_declutch = 0
         self.n_comfort_declutch = 0
@@ -257,19 +260,10 @@ class SimulatedOperator:
         if dt > 0.0:
             self._advance(t, dt)
         s = math.sin
-        w, ph, a = self._w, self._phi, self._amp
+        (w0, w1, w2), (p0, p1, p2), a = self._w_t, self._phi_t, self._amp_f
         x = self._hand
-        xq = np.array(
-            [
-                x[0] + a[0] * s(w[0] * t + ph[0]),
-                x[1] + a[1] * s(w[1] * t + ph[1]),
-                x[2] + a[2] * s(w[2] * t + ph[2]),
-                self._quat[0],
-                self._quat[1],
-                self._quat[2],
-                self._quat[3],
-            ]
-        )
+        q = self._quat
+        xq = np.array([x[0] + a * s(w0 * t + p0), x[1] + a * s(w1 * t + p1), x[2] + a * s(w2 * t + p2), q[0], q[1], q[2], q[3]])
         return DeviceSample(pin.XYZQUATToSE3(xq), self.clutch, xq)
 
     # -------------------------------------------------------------- model
@@ -397,7 +391,7 @@ class SimulatedOperator:
                     self._enter_place(t)
             elif self.strategy == "aided" and t - self._phase_t0 >= p.reaction_time and v.hip_new_h is not None:
                 target = v.hip_new_h
-                dist = max(float(np.linalg.norm(self._hand - target)), float(np.linalg.norm(self._xd - target)))
+                dist = max(float(np.linalg.norm(np.asarray(self._hand) - target)), float(np.linalg.norm(self._xd - target)))
                 if self._recouple_tol is None:
                     tol = 0.5 * p.target_width
                     if self._early:
@@ -440,30 +434,35 @@ class SimulatedOperator:
                 self._enter_follow(t)
             else:
                 self._xd = x0 + (x1 - x0) * _min_jerk((t - t0) / mt)
-        # the arm's impedance to the rendered force: m ë + B ė + K e = F (semi-implicit Euler)
+        # the arm's impedance to the rendered force: m ë + B ė + K e = F (semi-implicit Euler, per axis
+        # in plain floats: ~5x cheaper than numpy on 3-vectors at 1 kHz)
         F = self._force
-        if self._impedance_active or F[0] != 0.0 or F[1] != 0.0 or F[2] != 0.0:
-            acc = (F - p.hand_damping * self._ev - p.hand_stiffness * self._e) * (1.0 / p.hand_mass)
-            self._ev += acc * dt
-            self._e += self._ev * dt
-            self._impedance_active = bool(float(self._e @ self._e) > 1e-18 or float(self._ev @ self._ev) > 1e-16)
-            hand = self._xd + self._e
-        else:
-            hand = self._xd.copy()
-        lo, hi = self._lo, self._hi
         xd = self._xd
+        lo, hi = self._lo, self._hi
         if xd[0] < lo[0] or xd[1] < lo[1] or xd[2] < lo[2] or xd[0] > hi[0] or xd[1] > hi[1] or xd[2] > hi[2]:
             np.clip(xd, lo, hi, out=xd)
-        if hand[0] < lo[0] or hand[1] < lo[1] or hand[2] < lo[2] or hand[0] > hi[0] or hand[1] > hi[1] or hand[2] > hi[2]:
-            np.clip(hand, lo, hi, out=hand)
-        self._hand = hand
+        x0, x1, x2 = xd.tolist()
+        f0, f1, f2 = F.tolist()
+        if self._impedance_active or f0 != 0.0 or f1 != 0.0 or f2 != 0.0:
+            B, K, im = p.hand_damping, p.hand_stiffness, 1.0 / p.hand_mass
+            e, ev = self._e, self._ev
+            v0 = ev[0] + (f0 - B * ev[0] - K * e[0]) * im * dt
+            v1 = ev[1] + (f1 - B * ev[1] - K * e[1]) * im * dt
+            v2 = ev[2] + (f2 - B * ev[2] - K * e[2]) * im * dt
+            e0, e1, e2 = e[0] + v0 * dt, e[1] + v1 * dt, e[2] + v2 * dt
+            self._ev = [v0, v1, v2]
+            self._e = [e0, e1, e2]
+            self._impedance_active = (e0 * e0 + e1 * e1 + e2 * e2) > 1e-18 or (v0 * v0 + v1 * v1 + v2 * v2) > 1e-16
+            x0, x1, x2 = x0 + e0, x1 + e1, x2 + e2
+        (l0, l1, l2), (h0, h1, h2) = self._lo_t, self._hi_t
+        self._hand = [min(max(x0, l0), h0), min(max(x1, l1), h1), min(max(x2, l2), h2)]
         # stylus orientation: first-order lag towards the target, updated at the perception rate
         if t - self._t_rot >= self.perception_period:
             self._t_rot = t
             w = pin.log3(self._R.T @ self._R_target)
             if float(w @ w) > 1e-12:
                 self._R = self._R @ pin.exp3(w * min(1.0, self.perception_period / p.lag))
-                self._quat = pin.Quaternion(self._R).normalized().coeffs().copy()
+                self._quat = tuple(pin.Quaternion(self._R).normalized().coeffs().tolist())
 
 
 class ExactFollower:
