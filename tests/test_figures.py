@@ -29,17 +29,15 @@ def path(scene):
 
 @pytest.fixture(scope="module")
 def metas(scene, path, tmp_path_factory):
+    """All figures, the results chart from a real (short) simulated experiment."""
+    from teleresync.sim.experiment import run_experiment
+    from teleresync.sim.task import SimTask
+
     out = tmp_path_factory.mktemp("figs")
-    res = out / "results.json"
-    rng = np.random.default_rng(0)
-    trials = [
-        {"condition": c, "strategy": st, "metrics": {"time_s": float(rng.normal(60 if c == "unaided" else 45, 5)), "resyncs": int(rng.integers(10, 16))}}
-        for c in ("aided", "unaided")
-        for st in ("centre", "opposite")
-        for _ in range(5)
-    ]
-    res.write_text(json.dumps({"trials": trials}))
-    return {m.name: m for m in F.all_figures(scene, path, out, results=res)}
+    task = SimTask.from_path("pick_place", path, stop=min(len(path), 400))
+    res = run_experiment(scene, task, trials=2, seed=0, workers=1)
+    res.to_json(out / "results.json")
+    return {m.name: m for m in F.all_figures(scene, path, out, results=out / "results.json")}
 
 
 def test_every_png_written_with_its_size(metas):
@@ -89,13 +87,16 @@ def test_fig7_and_results_counts(scene, metas):
     c = metas["fig7_force_field"].counts
     assert c["n_arrows"] > 100
     assert c["max_force_n"] <= scene.device.max_force + 1e-12
-    assert metas["results"].counts == {"n_trials": 20, "n_bars": 8}
+    assert metas["results"].counts == {"n_trials": 6, "n_bars": 6}  # 2 operators × 3 conditions, 3 bars per chart
 
 
 def test_results_json_errors(tmp_path):
     bad = tmp_path / "r.json"
-    bad.write_text(json.dumps({"trials": [{"condition": "maybe", "time_s": 1, "resyncs": 1}]}))
-    with pytest.raises(InputError, match="condition"):
+    bad.write_text(json.dumps({"trials": [{"condition": "maybe", "metrics": {"time_s": 1, "n_resyncs": 1}}]}))
+    with pytest.raises(InputError, match="condition.*aided, centre, opposite"):
+        F.load_results(bad)
+    bad.write_text(json.dumps({"trials": [{"condition": "aided", "metrics": {"time_s": float("nan"), "n_resyncs": 1}}]}))
+    with pytest.raises(InputError, match="time_s"):
         F.load_results(bad)
     bad.write_text("{")
     with pytest.raises(InputError, match="not valid JSON"):

@@ -349,14 +349,18 @@ def _t95(n: int) -> float:
     return float(t.ppf(0.975, n - 1)) if n > 1 else float("nan")
 
 
-def load_results(path: str | os.PathLike) -> list[dict]:
-    """Per-trial rows ``{condition, strategy, time_s, resyncs}`` from a simulate results JSON.
+def load_results(path: str | os.PathLike) -> dict:
+    """Read the results JSON of ``teleresync simulate --json`` (``ExperimentResult.to_json``).
 
-    Accepts a top-level ``trials`` list whose items give the condition (``condition`` as
-    "aided"/"unaided" or a boolean ``aided``), an optional ``strategy``, the execution time
-    (``time_s`` or ``execution_time_s``) and the re-syncs (``resyncs`` or ``n_resyncs``), at
-    the top level of the item or under ``metrics``.
+    Returns:
+        ``{"conditions": [...], "rows": [{condition, time_s, resyncs}, ...], "lower_bound": int | None}``
+        where ``condition`` is "aided" or an unaided strategy ("centre", "opposite").
+    Raises:
+        InputError: unreadable file, bad JSON, no ``trials``, an unknown condition or a
+            non-finite metric (the message names the trial and the key).
     """
+    from teleresync.sim.operator import STRATEGIES
+
     p = Path(path)
     try:
         d = json.loads(p.read_text())
@@ -369,51 +373,51 @@ def load_results(path: str | os.PathLike) -> list[dict]:
         raise InputError(f"{p}: expected a non-empty 'trials' list (the JSON of `teleresync simulate --json`)")
     rows = []
     for i, tr in enumerate(trials):
-        if not isinstance(tr, dict):
-            raise InputError(f"{p}: trials[{i}] must be an object")
-        m = {**tr, **(tr.get("metrics") or {})}
-        cond = m.get("condition")
-        if cond is None and "aided" in m:
-            cond = "aided" if m["aided"] else "unaided"
-        cond = {"aid": "aided", "with_aid": "aided", "without_aid": "unaided", "no_aid": "unaided"}.get(cond, cond)
-        if cond not in ("aided", "unaided"):
-            raise InputError(f"{p}: trials[{i}]: condition must be 'aided' or 'unaided', got {cond!r}")
-        t = m.get("time_s", m.get("execution_time_s"))
-        r = m.get("resyncs", m.get("n_resyncs"))
-        for key, v in (("time_s", t), ("resyncs", r)):
+        if not isinstance(tr, dict) or not isinstance(tr.get("metrics"), dict):
+            raise InputError(f"{p}: trials[{i}] must be an object with a 'metrics' object")
+        cond = tr.get("condition")
+        if cond not in STRATEGIES:
+            raise InputError(f"{p}: trials[{i}].condition: got {cond!r}; allowed: {', '.join(STRATEGIES)}")
+        m = tr["metrics"]
+        row = {"condition": cond}
+        for key, src in (("time_s", "time_s"), ("resyncs", "n_resyncs")):
+            v = m.get(src)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-                raise InputError(f"{p}: trials[{i}]: {key} must be a finite number, got {v!r}")
-        rows.append({"condition": cond, "strategy": str(m.get("strategy", "") or "-"), "time_s": float(t), "resyncs": float(r)})
-    return rows
+                raise InputError(f"{p}: trials[{i}].metrics.{src} must be a finite number, got {v!r}")
+            row[key] = float(v)
+        rows.append(row)
+    conditions = [c for c in STRATEGIES if any(r["condition"] == c for r in rows)]
+    lb = d.get("lower_bound_resyncs")
+    return {"conditions": conditions, "rows": rows, "lower_bound": int(lb) if isinstance(lb, (int, float)) else None}
 
 
-def fig_results(rows: list[dict], out: Path) -> FigureMeta:
-    """Bar charts (mean ± 95% CI, Student t) of execution time and re-syncs, with and without the aid, per strategy."""
-    strategies = sorted({r["strategy"] for r in rows})
+def fig_results(results: dict, out: Path) -> FigureMeta:
+    """Bar charts (mean ± 95% CI, Student t) of execution time and re-syncs per condition:
+    with the aid, and without it for each hand-placement strategy; the optimal-cover lower
+    bound on re-syncs as a dashed line."""
+    rows, conds = results["rows"], results["conditions"]
+    labels = ["with aid" if c == "aided" else f"without aid\n({c})" for c in conds]
+    colors_ = [ORANGE if c == "aided" else "0.6" for c in conds]
     fig, axes = plt.subplots(1, 2, figsize=(9.0, 4.0))
-    stats = {}
-    width = 0.38
-    for ai, (key, label) in enumerate((("time_s", "execution time [s]"), ("resyncs", "re-synchronizations"))):
-        ax = axes[ai]
-        for ci, cond in enumerate(("unaided", "aided")):
-            means, errs = [], []
-            for st in strategies:
-                v = np.array([r[key] for r in rows if r["condition"] == cond and r["strategy"] == st])
-                m = float(v.mean()) if len(v) else np.nan
-                e = _t95(len(v)) * float(v.std(ddof=1)) / np.sqrt(len(v)) if len(v) > 1 else 0.0
-                means.append(m)
-                errs.append(e)
-                stats[(key, cond, st)] = (m, e, len(v))
-            x = np.arange(len(strategies)) + (ci - 0.5) * width
-            ax.bar(x, means, width, yerr=errs, capsize=4, color=("0.6" if cond == "unaided" else ORANGE), label=("without aid" if cond == "unaided" else "with aid"))
-        ax.set_xticks(np.arange(len(strategies)))
-        ax.set_xticklabels(strategies)
+    n_bars = 0
+    for ax, (key, label) in zip(axes, (("time_s", "execution time [s]"), ("resyncs", "re-synchronizations"))):
+        means, errs = [], []
+        for c in conds:
+            v = np.array([r[key] for r in rows if r["condition"] == c])
+            means.append(float(v.mean()))
+            errs.append(_t95(len(v)) * float(v.std(ddof=1)) / np.sqrt(len(v)) if len(v) > 1 else 0.0)
+        ax.bar(np.arange(len(conds)), means, 0.6, yerr=errs, capsize=4, color=colors_)
+        n_bars += len(conds)
+        if key == "resyncs" and results.get("lower_bound") is not None:
+            ax.axhline(results["lower_bound"], color="k", ls="--", lw=1, label="optimal cover (lower bound)")
+            ax.legend(fontsize=8, loc="lower right")
+        ax.set_xticks(np.arange(len(conds)))
+        ax.set_xticklabels(labels, fontsize=8)
         ax.set_ylabel(label)
-        ax.legend(fontsize=8)
     n = len(rows)
     fig.suptitle(f"teleresync simulate: mean ± 95% CI over {n} trials", fontsize=10)
     fig.tight_layout()
-    return _save(fig, out, "results", f"{n} trials, {len(strategies)} strategies", {"n_trials": n, "n_bars": 2 * 2 * len(strategies)})
+    return _save(fig, out, "results", f"{n} trials, {len(conds)} conditions", {"n_trials": n, "n_bars": n_bars})
 
 
 def all_figures(scene: Scene, path: PlannedPath, out: str | os.PathLike, *, results: Optional[str | os.PathLike] = None) -> list[FigureMeta]:
