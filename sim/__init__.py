@@ -6,6 +6,7 @@ docs/operator-model.md), ``robot`` (IK following), ``loop`` (the 1 kHz loop and 
 """
 
 from teleresync.sim.device import COLUMNS, Device, DeviceSample, OperatorView, Recorder, Recording, ReplayDevice, load_recording
+from teleresync.sim.experiment import ExperimentResult, SensitivityRow, mean_ci, run_experiment, run_sensitivity
 from teleresync.sim.loop import LoopEvent, LoopOptions, SimContext, TrialLog, TrialResult, run_trial
 from teleresync.sim.operator import STRATEGIES, UNAIDED, ExactFollower, OperatorParams, OperatorRanges, SimulatedOperator
 from teleresync.sim.robot import RobotFollower
@@ -16,6 +17,11 @@ __all__ = [
     "Device",
     "DeviceSample",
     "ExactFollower",
+    "ExperimentResult",
+    "SensitivityRow",
+    "mean_ci",
+    "run_experiment",
+    "run_sensitivity",
     "LoopEvent",
     "LoopOptions",
     "OperatorParams",
