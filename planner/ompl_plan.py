@@ -6,10 +6,21 @@ motion check is discrete, at ``check_step`` radians (joint-space Euclidean norm)
 fraction of ``space.getMaximumExtent()``; :mod:`teleresync.planner.task` re-checks the final path
 densely.
 
+Sampling region: by default the planner samples the whole joint-limit box. ``bounds_margin``
+shrinks it to the box spanned by start and goal widened by that margin [rad] (clipped to the
+limits). A UR's limits are ±2π on most joints (a 12.6⁶ rad⁶ box for six joints), so the full box
+both slows the single-tree planners (RRT, RRTstar: in ``pick_place`` they did not reach the
+goal in 5 s) and makes RRTConnect's paths wander through wrapped-around configurations that no
+amount of shortcutting removes; :func:`teleresync.planner.plan_task` tries local boxes first.
+
+Simplification (``simplify_rounds``): rounds of OMPL ``PathSimplifier`` vertex reduction and
+partial shortcutting over the whole path (``rangeRatio`` 1), then ``PathGeometric.interpolate``
+to add vertices and shortcut again, which pulls a far-away via point back towards the
+obstacle, until a round shortens the path by less than 0.5 %. Every step is a fixed amount of
+work (step counts, never a time budget), so it is repeatable for a seed.
+
 Repeatability: OMPL's random generator is global. Each query seeds it (``ompl.util.RNG.setSeed``)
-right before the planner and the path simplifier are created, and simplification runs a fixed
-amount of work (``PathSimplifier`` vertex reduction and partial shortcutting, not a time
-budget; B-spline smoothing is left out, it costs more than the planning itself here). The optimizing planners
+right before the planner and the path simplifier are created. The optimizing planners
 (RRTstar, PRM, BITstar) get a path-length objective whose cost threshold (``COST_THRESHOLD``,
 finite but huge) any solution satisfies, so they return at their first solution instead of
 using the whole time limit. With a deterministic validity checker, the same seed then gives
@@ -41,6 +52,8 @@ OPTIMIZING = frozenset({"RRTstar", "PRM", "BITstar"})
 SHORT_RANGE = frozenset({"RRT", "RRTstar"})
 SINGLE_TREE_RANGE = 0.5  # rad, joint-space extension length of RRT and RRTstar
 COST_THRESHOLD = 1.0e9  # path length [rad]; any solution satisfies it, so optimizing planners stop early
+SIMPLIFY_ROUNDS = 6  # default rounds of shortcutting (each a fixed amount of work)
+SIMPLIFY_MIN_GAIN = 0.005  # stop simplifying when a round shortens the path by less than this fraction
 
 ou.setLogLevel(ou.LOG_WARN)
 
@@ -85,6 +98,23 @@ def _state_to_array(state, n: int) -> np.ndarray:
     return np.fromiter((state[i] for i in range(n)), dtype=float, count=n)
 
 
+def _simplify(simplifier, path, rounds: int) -> None:
+    """Shorten ``path`` in place with a fixed amount of ``PathSimplifier`` work (repeatable for a seed)."""
+    for _ in range(rounds):
+        before = path.length()
+        simplifier.reduceVertices(path, 0, 0, 1.0)
+        simplifier.partialShortcutPath(path, 0, 0, 1.0)
+        if path.getStateCount() > 2:
+            # more vertices give the shortcutter somewhere to cut between: it pulls a far via point in
+            path.interpolate(max(2 * path.getStateCount(), 30))
+            simplifier.reduceVertices(path, 0, 0, 1.0)
+            simplifier.partialShortcutPath(path, 0, 0, 1.0)
+            simplifier.reduceVertices(path, 0, 0, 1.0)
+        if path.getStateCount() <= 2 or path.length() > before * (1.0 - SIMPLIFY_MIN_GAIN):
+            break
+    simplifier.collapseCloseVertices(path)
+
+
 def plan_query(
     world,
     q_start: np.ndarray,
@@ -96,6 +126,8 @@ def plan_query(
     simplify: bool = True,
     check_step: float = 0.05,
     what: str = "query",
+    bounds_margin: float | None = None,
+    simplify_rounds: int = SIMPLIFY_ROUNDS,
 ) -> QueryResult:
     """Plan a collision-free joint path from ``q_start`` to ``q_goal``.
 
@@ -106,9 +138,13 @@ def plan_query(
         planner: one of :data:`PLANNERS`.
         time_limit: planner time budget [s] (> 0).
         seed: OMPL seed (integer >= 0).
-        simplify: shorten the solution with OMPL's ``PathSimplifier`` (reduce vertices, partial shortcuts).
+        simplify: shorten the solution with OMPL's ``PathSimplifier`` (see the module docstring).
         check_step: OMPL's discrete motion-check spacing [rad, joint-space norm] (> 0).
         what: name of the query in error messages (e.g. "segment 2 (grasp -> lift)").
+        bounds_margin: if given (>= 0) [rad], sample only in the box spanned by ``q_start`` and
+            ``q_goal`` widened by this margin on every joint (clipped to the joint limits);
+            None samples the whole joint-limit box.
+        simplify_rounds: at most this many simplification rounds (integer >= 1).
 
     Returns:
         :class:`QueryResult` with an (M, nq) array, M >= 2, first row ``q_start``, last ``q_goal``.
@@ -120,6 +156,10 @@ def plan_query(
     check_planner(planner)
     time_limit = _checks.positive(time_limit, "time_limit")
     check_step = _checks.positive(check_step, "check_step")
+    if bounds_margin is not None:
+        bounds_margin = _checks.positive(bounds_margin, "bounds_margin", allow_zero=True)
+    if isinstance(simplify_rounds, bool) or not isinstance(simplify_rounds, (int, np.integer)) or simplify_rounds < 1:
+        raise InputError(f"simplify_rounds: got {simplify_rounds!r}; allowed: an integer >= 1")
     robot = world.robot
     nq = robot.model.nq
     q_start = _checks.finite_array(q_start, "q_start", (nq,))
@@ -131,11 +171,16 @@ def plan_query(
             raise PlanningError(f"{what}: the {label} configuration is {why}")
     seed_ompl(seed)
 
+    lo, hi = np.asarray(robot.q_lo, float), np.asarray(robot.q_hi, float)
+    if bounds_margin is not None:
+        lo = np.maximum(lo, np.minimum(q_start, q_goal) - bounds_margin)
+        hi = np.minimum(hi, np.maximum(q_start, q_goal) + bounds_margin)
+        hi = np.maximum(hi, lo + 1e-9)  # OMPL needs low < high on every joint
     space = ob.RealVectorStateSpace(nq)
     bounds = ob.RealVectorBounds(nq)
     for i in range(nq):
-        bounds.setLow(i, float(robot.q_lo[i]))
-        bounds.setHigh(i, float(robot.q_hi[i]))
+        bounds.setLow(i, float(lo[i]))
+        bounds.setHigh(i, float(hi[i]))
     space.setBounds(bounds)
     ss = og.SimpleSetup(space)
     fast = getattr(world, "in_collision_unchecked", None) or world.in_collision
@@ -177,11 +222,7 @@ def plan_query(
     path = ss.getSolutionPath()
     t1 = time.perf_counter()
     if simplify and path.getStateCount() > 2:
-        simplifier = ss.getPathSimplifier()
-        simplifier.reduceVertices(path)
-        simplifier.partialShortcutPath(path)
-        simplifier.reduceVertices(path)
-        simplifier.collapseCloseVertices(path)
+        _simplify(ss.getPathSimplifier(), path, int(simplify_rounds))
     t_simp = time.perf_counter() - t1
     out = np.array([_state_to_array(path.getState(k), nq) for k in range(path.getStateCount())])
     out[0], out[-1] = q_start, q_goal

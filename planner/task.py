@@ -1,6 +1,18 @@
 """Planning a scene's task: waypoints → IK → one OMPL query per segment → dense re-check → TCP path.
 
-:func:`plan_task` is the library entry point (``teleresync.planner.plan_task``). The returned
+:func:`plan_task` is the library entry point (``teleresync.planner.plan_task``).
+
+Each segment is planned in this order, keeping the first collision-free result:
+
+1. the direct joint-space segment, checked at the dense re-check resolution (``direct_first``);
+2. OMPL in local sampling boxes around the segment (``local_margins`` [rad], each attempt
+   with ``local_time_fraction`` × ``time_limit``);
+3. OMPL over the whole joint-limit box with ``time_limit``.
+
+A teleoperation guide path should be short: over the full ±2π box of a UR, RRTConnect's paths
+on ``pick_place`` were 4–10 m of TCP travel; local boxes and the stronger simplification of
+:func:`~teleresync.planner.ompl_plan.plan_query` bring them near the straight waypoint-to-waypoint
+distances (``benchmarks/bench_planning.py`` prints both). The returned
 path is never in collision: after planning, every edge of the final joint path is re-checked at
 ≤ ``DENSE_TCP_STEP`` of TCP travel and ≤ ``DENSE_JOINT_STEP`` per joint between checked states
 (:func:`dense_recheck`). A segment whose dense check fails is re-planned with a 5× finer OMPL motion-check
@@ -31,6 +43,8 @@ log = logging.getLogger(__name__)
 DENSE_TCP_STEP = 0.001  # m, TCP travel between dense re-check states
 DENSE_JOINT_STEP = 0.01  # rad, per joint, between dense re-check states
 DENSE_ANGLE_STEP = 0.05  # rad, TCP rotation between dense re-check states
+LOCAL_MARGINS = (0.5, 1.5)  # rad, margins of the local sampling boxes tried before the full joint box
+LOCAL_TIME_FRACTION = 0.25  # share of time_limit given to each local-box attempt
 
 
 @dataclass(frozen=True)
@@ -138,6 +152,32 @@ def resolve_waypoints(scene: Scene, world: CollisionWorld, seed: int = 0) -> lis
     return out
 
 
+def _plan_segment(world, qa, qb, *, planner, time_limit, seed, simplify, check_step, max_step, max_angle, bounds_margin, what):
+    """One OMPL segment, densified and densely re-checked; finer motion checks on a dense-check failure.
+
+    Returns ``(dense_q (N, nq) [rad], states_checked)``; raises PlanningError.
+    """
+    robot = world.robot
+    checked = 0
+    steps = (check_step, check_step / 5, min(check_step / 5, DENSE_JOINT_STEP / 2))
+    for attempt, step in enumerate(steps):
+        res = plan_query(
+            world, qa, qb, planner=planner, time_limit=time_limit, seed=seed,
+            simplify=simplify, check_step=step, what=what, bounds_margin=bounds_margin,
+        )
+        dense_q, _, _ = densify(robot.model, robot.tcp_frame_id, res.path, max_step=max_step, max_angle=max_angle)
+        check = dense_recheck(world, dense_q)
+        checked += check.states_checked
+        if check.collision_free:
+            return dense_q, checked
+        if attempt + 1 < len(steps):
+            log.info("%s: dense re-check found %s; re-planning with check_step %.4f", what, check.pairs, steps[attempt + 1])
+    raise PlanningError(
+        f"{what}: the planned path collides under the dense re-check "
+        f"({', '.join(f'{a} <-> {b}' for a, b in check.pairs)}) at q = {np.round(check.q_colliding, 4).tolist()}"
+    )
+
+
 def plan_task(
     scene: Scene,
     *,
@@ -150,13 +190,16 @@ def plan_task(
     check_step: float = 0.05,
     simplify: bool = True,
     world: Optional[CollisionWorld] = None,
+    direct_first: bool = True,
+    local_margins: tuple[float, ...] = LOCAL_MARGINS,
+    local_time_fraction: float = LOCAL_TIME_FRACTION,
 ) -> PlannedPath:
     """Plan the scene's whole task as one continuous, collision-free joint and TCP path.
 
     Args:
         scene: the cell (robot, obstacles, at least two waypoints).
         planner: OMPL planner name (see ``teleresync.planner.PLANNERS``).
-        time_limit: planner time budget per segment [s].
+        time_limit: OMPL time budget of the whole-joint-box attempt of a segment [s] (local attempts get a fraction).
         seed: seed for OMPL (segment k uses ``seed + k``) and for IK restarts.
         max_step: largest TCP translation between consecutive path points [m].
         max_angle: largest TCP rotation between consecutive path points [rad].
@@ -164,6 +207,12 @@ def plan_task(
         check_step: OMPL's discrete motion-check spacing [rad, joint-space norm].
         simplify: simplify each segment with OMPL's path simplifier.
         world: an existing collision world for ``scene`` (else one is built).
+        direct_first: use the straight joint-space segment when the dense re-check finds it free.
+        local_margins: margins [rad] (each >= 0) of the local OMPL sampling boxes tried, in order,
+            before the whole joint-limit box; ``()`` plans over the whole box only.
+        local_time_fraction: time budget of each local attempt as a fraction of ``time_limit``
+            (0 < f <= 1). A segment takes at most ``(1 + f * len(local_margins)) * time_limit``
+            of planner time.
 
     Returns:
         :class:`PlannedPath` with ``joint_path`` (N, nq) and ``tcp_path`` (N frames), spacing
@@ -183,6 +232,12 @@ def plan_task(
     _checks.positive(max_angle, "max_angle")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    local_time_fraction = _checks.positive(local_time_fraction, "local_time_fraction")
+    if local_time_fraction > 1.0:
+        raise InputError(f"local_time_fraction: got {local_time_fraction!r}; allowed: a number in (0, 1]")
+    if isinstance(local_margins, (str, bytes)) or not hasattr(local_margins, "__iter__"):
+        raise InputError(f"local_margins: got {local_margins!r}; allowed: a sequence of margins >= 0 [rad]")
+    local_margins = tuple(_checks.positive(m, f"local_margins[{i}]", allow_zero=True) for i, m in enumerate(local_margins))
     if len(scene.waypoints) < 2:
         raise InputError(f"scene.waypoints: a task needs at least 2 waypoints, got {len(scene.waypoints)}")
     t_start = time.perf_counter()
@@ -196,25 +251,31 @@ def plan_task(
     n_states = 0
     for k in range(len(qs) - 1):
         what = f"segment {k} ({names[k]!r} -> {names[k + 1]!r})"
-        steps = (check_step, check_step / 5, min(check_step / 5, DENSE_JOINT_STEP / 2))
-        for attempt, step in enumerate(steps):
-            res = plan_query(
-                world, qs[k], qs[k + 1], planner=planner, time_limit=time_limit, seed=int(seed) + k,
-                simplify=simplify, check_step=step, what=what,
-            )
-            dense_q, _, _ = densify(robot.model, robot.tcp_frame_id, res.path, max_step=max_step, max_angle=max_angle)
-            check = dense_recheck(world, dense_q)
+        t_seg = time.perf_counter()
+        dense_q = None
+        if direct_first:
+            check = dense_recheck(world, np.array([qs[k], qs[k + 1]]))
             n_states += check.states_checked
             if check.collision_free:
-                break
-            if attempt + 1 < len(steps):
-                log.info("%s: dense re-check found %s; re-planning with check_step %.4f", what, check.pairs, steps[attempt + 1])
-        if not check.collision_free:
-            raise PlanningError(
-                f"{what}: the planned path collides under the dense re-check "
-                f"({', '.join(f'{a} <-> {b}' for a, b in check.pairs)}) at q = {np.round(check.q_colliding, 4).tolist()}"
-            )
-        seg_times.append(res.planning_time_s + res.simplify_time_s)
+                dense_q, _, _ = densify(robot.model, robot.tcp_frame_id, np.array([qs[k], qs[k + 1]]), max_step=max_step, max_angle=max_angle)
+                log.debug("%s: direct joint segment is free", what)
+        if dense_q is None:
+            attempts = [(m, time_limit * local_time_fraction) for m in local_margins] + [(None, time_limit)]
+            for a, (margin, budget) in enumerate(attempts):
+                try:
+                    dense_q, checked = _plan_segment(
+                        world, qs[k], qs[k + 1], planner=planner, time_limit=budget, seed=int(seed) + k,
+                        simplify=simplify, check_step=check_step, max_step=max_step, max_angle=max_angle,
+                        bounds_margin=margin, what=what,
+                    )
+                    n_states += checked
+                    break
+                except PlanningError as exc:
+                    if a + 1 == len(attempts):
+                        raise
+                    log.info("%s: %s; trying %s", what, exc, "the whole joint box" if attempts[a + 1][0] is None
+                             else f"bounds margin {attempts[a + 1][0]:g} rad")
+        seg_times.append(time.perf_counter() - t_seg)
         pieces.append(dense_q if k == 0 else dense_q[1:])
 
     joint_path = np.concatenate(pieces, axis=0)

@@ -114,7 +114,7 @@ class Segment:
     Attributes:
         start: name of the waypoint it starts at; end: the waypoint it ends at.
         start_index, end_index: indices of those waypoints in the full path.
-        planning_time_s: OMPL planning + simplification time [s].
+        planning_time_s: time spent on the segment [s] (direct check or OMPL attempts, simplification, dense re-check).
     """
 
     start: str
