@@ -407,7 +407,9 @@ class SimulatedOperator:
                 d = self._carrot_h - self._xd
                 dist = math.sqrt(float(d @ d))
                 if dist > 1e-12:
-                    v_cmd = d * (min(p.speed, dist / p.lag) / dist)
+                    # full speed along the path; slow down (proportionally) only for the final goal
+                    sp = p.speed if self._carrot_j < self.task.n - 1 else min(p.speed, dist / p.lag)
+                    v_cmd = d * (sp / dist)
                     self._vd += (v_cmd - self._vd) * alpha
                 else:
                     self._vd *= 1.0 - alpha

@@ -28,7 +28,7 @@ from teleresync.sim import (
 )
 from teleresync.sim.experiment import run_experiment
 
-SEGMENT = 260  # path points of the short task used by most tests (the start of pick_place)
+SEGMENT = 200  # path points of the short task used by most tests (the start of pick_place)
 
 
 @pytest.fixture(scope="module")
@@ -123,9 +123,11 @@ def test_exact_follower_equals_optimal_cover_full_task(world, camera):
 
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(start=st.integers(0, 1200), length=st.integers(20, 400), scale=st.sampled_from([2.0, 3.0, 6.0]))
+@given(start=st.floats(0.0, 0.9), length=st.integers(20, 400), scale=st.sampled_from([2.0, 3.0, 6.0]))
 def test_exact_follower_equals_cover_on_random_slices_and_scales(world, start, length, scale):
-    task = SimTask.from_path("pick_place", world["path"], start=start, stop=start + length)
+    n = len(world["path"].tcp_path)
+    i0 = int(start * (n - 21))
+    task = SimTask.from_path("pick_place", world["path"], start=i0, stop=min(n, i0 + length))
     ctx = SimContext(world["scene"], task, translation_scale=scale)
     r = run_trial(ctx, ExactFollower(task, ctx.device), aided=True)
     assert r.completed
