@@ -177,6 +177,7 @@ def simulate_cmd(
     scale: Optional[float] = typer.Option(None, "--scale", help="Translational scale S_t overriding the scene's."),
     sensitivity: bool = typer.Option(False, "--sensitivity", help="Also vary hand speed, scale, device (and a second scene)."),
     second_scene: Optional[str] = typer.Option(None, "--second-scene", help="Second scene for --sensitivity (default: the other built-in)."),
+    aid_margin: float = typer.Option(0.0, "--aid-margin", help="Shrink the box Algorithm 1 fits into by this much per face, in h [m] (0 = the paper's)."),
 ) -> None:
     """Simulated operators run the task with and without the re-synchronization aid (Section VI)."""
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
@@ -198,6 +199,9 @@ def simulate_cmd(
     for opt, p in (("--json", json_out), ("--plot", plot)):
         if p is not None and not (Path(p).parent if str(Path(p).parent) else Path(".")).is_dir():
             raise InputError(f"{opt}: folder {str(Path(p).parent)!r} does not exist")
+    from teleresync.sim.loop import LoopOptions
+
+    loop_options = LoopOptions(aid_margin=aid_margin)
     sc = load_scene(scene)
     if path is not None:
         planned = load_path(path)
@@ -217,7 +221,7 @@ def simulate_cmd(
         job = bar.add_task("trials", total=trials * (1 + len(strategies)))
         res = run_experiment(
             sc, planned, trials=trials, seed=seed, strategies=strategies, workers=workers, log_dir=logs, device=device,
-            translation_scale=scale, progress=lambda d, n: bar.update(job, completed=d, total=n),
+            translation_scale=scale, options=loop_options, progress=lambda d, n: bar.update(job, completed=d, total=n),
         )
     console.print(_table(res, (
         f"{res.scene}: {res.n_operators} simulated operators × {len(res.conditions)} conditions, camera {res.camera}, "
@@ -246,7 +250,7 @@ def simulate_cmd(
             job = bar.add_task("sensitivity", total=1)
             rows = run_sensitivity(
                 sc, planned, trials=max(2, min(trials, 6)), seed=seed, strategies=strategies, workers=workers,
-                second_scene=other, second_path=second_path,
+                second_scene=other, second_path=second_path, options=loop_options,
                 progress=lambda name, d, n: bar.update(job, description=name, completed=d, total=n),
             )
         t = Table(title="sensitivity: reduction with the aid (time / re-syncs), positive = aid better")

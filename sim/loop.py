@@ -65,11 +65,13 @@ class LoopOptions:
     ik_damping: float = 0.02  # DLS damping [-] (0.02 keeps the wrist singularities of the planned UR10 path tame)
     ik_max_dq: float = 0.2  # largest joint step per tick [rad]
     path_guidance: bool = False  # render the path-guidance field while coupled
+    aid_margin: float = 0.0  # shrink the box Algorithm 1 fits into by this much per face, in h [m] (0: the paper's)
     record_ticks: bool = False  # keep every tick (commanded TCP, q, clutch, coupled, force) in memory
 
     def __post_init__(self) -> None:
         for name in ("dt", "max_time", "collision_period", "log_period", "goal_tolerance", "ik_error_limit", "ik_damping", "ik_max_dq"):
             _checks.positive(getattr(self, name), f"LoopOptions.{name}")
+        _checks.positive(self.aid_margin, "LoopOptions.aid_margin", allow_zero=True)
         if self.log_period < self.dt or self.collision_period < self.dt:
             raise InputError(f"LoopOptions: log_period and collision_period must be >= dt ({self.dt}), got {self.log_period}, {self.collision_period}")
 
@@ -278,6 +280,9 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
     guide = Guide.from_device(ctx.device)
     pp = ctx.prepared()
     box_lo_vh, box_hi_vh = ctx.box_vh
+    if o.aid_margin > 0.0:
+        shrink = np.minimum(o.aid_margin * S_t, 0.45 * (box_hi_vh - box_lo_vh))
+        box_lo_vh, box_hi_vh = box_lo_vh + shrink, box_hi_vh - shrink
     world = ctx.world
     goal = task.points_w[-1]
     q_lo, q_hi = np.asarray(scene.robot.q_lo, dtype=float), np.asarray(scene.robot.q_hi, dtype=float)
