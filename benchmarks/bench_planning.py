@@ -32,7 +32,7 @@ import pinocchio as pin
 
 import ompl
 from teleresync.errors import PlanningError
-from teleresync.planner import make_collision_world, plan_query, plan_task
+from teleresync.planner import dense_recheck, make_collision_world, plan_query, plan_task
 from teleresync.scenes import load_robot, load_scene
 from teleresync.scenes.model import Obstacle
 
@@ -74,8 +74,22 @@ def stats(t):
     return float(np.median(ok)), float(np.percentile(ok, 90)), len(ok)
 
 
+def valid_solution(world, path, qa, qb) -> bool:
+    """A solution counts only if it is non-empty, joins qa to qb and passes our dense re-check."""
+    if path is None or len(path) < 2:
+        return False
+    path = np.asarray(path, float)
+    if not (np.allclose(path[0], qa, atol=1e-9) and np.allclose(path[-1], qb, atol=1e-9)):
+        return False
+    return dense_recheck(world, path).collision_free
+
+
 def run_pyroboplan(peer_dir: Path, robot, world, queries, time_limit):
-    """Times of pyroboplan's RRT-Connect on the queries [s] (inf on failure), or None if absent."""
+    """Times of pyroboplan's RRT-Connect on the queries [s] (inf on failure), or None if absent.
+
+    pyroboplan's ``plan`` returns ``[]`` (not None) on a timeout; a run counts as solved only if
+    its path is non-empty and passes :func:`valid_solution` (same collision model, same dense check).
+    """
     if not (peer_dir / "pyroboplan").is_dir():
         return None
     sys.path.insert(0, str(peer_dir))
@@ -92,7 +106,7 @@ def run_pyroboplan(peer_dir: Path, robot, world, queries, time_limit):
             t = time.perf_counter()
             path = planner.plan(qa, qb)
             dt = time.perf_counter() - t
-        times.append(dt if path is not None else float("inf"))
+        times.append(dt if valid_solution(world, path, qa, qb) else float("inf"))
     return times
 
 
@@ -139,46 +153,65 @@ def main() -> None:
     # 1. whole pick_place task
     scene = load_scene("pick_place")
     world = make_collision_world(scene)
-    task = {}
+    task, task_tcp = {}, {}
     for name in planners:
-        runs = []
+        runs, tcp = [], []
         for seed in range(args.seeds):
             try:
                 p = plan_task(scene, planner=name, seed=seed, time_limit=args.time_limit, world=world)
                 runs.append((p.planning_time_s, p.joint_length_rad))
+                tcp.append(p.length_m)
             except PlanningError:
                 runs.append((float("inf"), float("nan")))
-        task[name] = runs
+        task[name], task_tcp[name] = runs, tcp
     # 2. single random UR5 queries (one query per seed)
     robot, obstacles = ur5_cell()
     w5 = make_collision_world(robot, obstacles)
     queries = random_queries(w5, args.seeds, seed=0)
-    single = {}
+    single, single_raw = {}, {}
     for name in planners:
-        runs = []
+        runs, raw = [], []
         for k, (qa, qb) in enumerate(queries):
             try:
                 r = plan_query(w5, qa, qb, planner=name, seed=k, time_limit=args.time_limit)
-                runs.append((r.planning_time_s + r.simplify_time_s, float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum())))
+                ok = valid_solution(w5, r.path, qa, qb)
             except PlanningError:
+                ok = False
+            if ok:
+                runs.append((r.planning_time_s + r.simplify_time_s, float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum())))
+                raw.append(r.planning_time_s)
+            else:
                 runs.append((float("inf"), float("nan")))
-        single[name] = runs
+                raw.append(float("inf"))
+        single[name], single_raw[name] = runs, raw
     peer = run_pyroboplan(args.peer_dir, robot, w5, queries, args.time_limit)
     total = time.perf_counter() - t_all
 
     print(f"{args.seeds} seeds, time limit {args.time_limit} s per segment/query, collision backend coal")
-    print(f"{'planner':12s} {'task median':>12s} {'task p90':>9s} {'ok':>4s} | {'UR5 query median':>16s} {'p90':>8s} {'ok':>4s}")
+    print(f"{'planner':12s} {'task median':>12s} {'task p90':>9s} {'ok':>4s} {'TCP m (med)':>11s} {'joint rad':>9s} | "
+          f"{'UR5 query median':>16s} {'p90':>8s} {'ok':>4s}")
     for name in planners:
         tm, tp, tn = stats([t for t, _ in task[name]])
         qm, qp, qn = stats([t for t, _ in single[name]])
-        print(f"{name:12s} {tm * 1e3:10.1f}ms {tp * 1e3:7.1f}ms {tn:4d} | {qm * 1e3:14.1f}ms {qp * 1e3:6.1f}ms {qn:4d}")
+        lm = float(np.median(task_tcp[name])) if task_tcp[name] else float("nan")
+        jm = float(np.nanmedian([j for _, j in task[name]])) if task_tcp[name] else float("nan")
+        print(f"{name:12s} {tm * 1e3:10.1f}ms {tp * 1e3:7.1f}ms {tn:4d} {lm:11.2f} {jm:9.2f} | "
+              f"{qm * 1e3:14.1f}ms {qp * 1e3:6.1f}ms {qn:4d}")
     if peer is None:
         print(f"pyroboplan: skipped (not found in {args.peer_dir}; see this script's docstring to set it up)")
     else:
+        ref = "RRTConnect" if "RRTConnect" in single else planners[0]
         pm, pp, pn = stats(peer)
-        om = stats([t for t, _ in single.get("RRTConnect", single[planners[0]])])[0]
-        print(f"pyroboplan RRT-Connect on the same {len(queries)} UR5 queries: median {pm * 1e3:.1f} ms, p90 {pp * 1e3:.1f} ms, "
-              f"{pn} solved; OMPL RRTConnect + coal is {pm / om:.1f}x faster (median)")
+        om, op, on = stats([t for t, _ in single[ref]])
+        rm = stats(single_raw[ref])[0]
+        both = [k for k in range(len(queries)) if np.isfinite(peer[k]) and np.isfinite(single[ref][k][0])]
+        cm_peer = float(np.median([peer[k] for k in both])) if both else float("nan")
+        cm_ompl = float(np.median([single_raw[ref][k] for k in both])) if both else float("nan")
+        print(f"same {len(queries)} UR5 queries, same collision model (coal GeometryModel), successes checked by our dense re-check:")
+        print(f"  pyroboplan RRT-Connect: {pn}/{len(queries)} solved, median {pm * 1e3:.1f} ms, p90 {pp * 1e3:.1f} ms (no simplification)")
+        print(f"  OMPL {ref}: {on}/{len(queries)} solved, median {om * 1e3:.1f} ms with simplification, {rm * 1e3:.1f} ms planning only")
+        print(f"  ratio of medians (pyroboplan / OMPL): {pm / om:.1f}x incl. simplification, {pm / rm:.1f}x planning only; "
+              f"on the {len(both)} queries both solved: {cm_peer / cm_ompl:.1f}x planning only")
 
     setup = f"teleresync planning benchmark: pick_place task (UR10) and {len(queries)} random UR5 queries; seeds 0..{args.seeds - 1}"
     log_task = args.out / "pick_place_task.log"

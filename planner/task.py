@@ -44,7 +44,7 @@ DENSE_TCP_STEP = 0.001  # m, TCP travel between dense re-check states
 DENSE_JOINT_STEP = 0.01  # rad, per joint, between dense re-check states
 DENSE_ANGLE_STEP = 0.05  # rad, TCP rotation between dense re-check states
 LOCAL_MARGINS = (0.5, 1.5)  # rad, margins of the local sampling boxes tried before the full joint box
-LOCAL_TIME_FRACTION = 0.25  # share of time_limit given to each local-box attempt
+LOCAL_TIME_FRACTION = 1.0  # share of time_limit given to each local-box attempt
 
 
 @dataclass(frozen=True)

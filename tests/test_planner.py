@@ -351,3 +351,60 @@ def test_cli_plan_bad_planner_exits_2(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "planner" in err and "RRTConnect" in err
     assert not (tmp_path / "p.json").exists()
+
+
+# ---------------------------------------------------------------- path quality (issue 3 follow-up)
+
+
+def test_pick_place_guide_path_is_short(pick_place, pick_place_path):
+    # the straight waypoint-to-waypoint TCP distance is 2.56 m and the joint-space straight lines
+    # sum to 5.98 rad; the old planner gave 4.3-9.7 m and 16-29 rad over seeds 0..19
+    assert pick_place_path.length_m < 3.5
+    assert pick_place_path.joint_length_rad < 10.0
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_every_planner_solves_the_pick_place_task(pick_place, planner):
+    world = make_collision_world(pick_place)
+    p = plan_task(pick_place, planner=planner, seed=5, time_limit=5.0, world=world)
+    assert p.dense_check["collision_free"] and p.length_m < 4.0
+
+
+def test_direct_segment_is_used_when_free(ur10):
+    world = make_collision_world(ur10, (_box("floor", [4, 4, 0.1], [0, 0, -0.06]),))
+    qa = np.array([0.0, -1.5, 1.0, -1.0, -1.57, 0.0])
+    qb = qa + np.array([0.6, 0.2, -0.2, 0.1, 0.0, 0.2])
+    p = plan_task(_scene(ur10, world.obstacles, [Waypoint("a", q=qa), Waypoint("b", q=qb)]), world=world)
+    # every state lies on the straight joint-space segment qa -> qb
+    s = (p.joint_path - qa) @ (qb - qa) / np.dot(qb - qa, qb - qa)
+    assert np.allclose(p.joint_path, qa + np.outer(s, qb - qa), atol=1e-9)
+    assert np.all(np.diff(s) > 0)
+
+
+def test_bounds_margin_keeps_samples_in_the_local_box(wall_world):
+    res = plan_query(wall_world, Q_A, Q_B, seed=0, bounds_margin=0.5)
+    lo, hi = np.minimum(Q_A, Q_B) - 0.5, np.maximum(Q_A, Q_B) + 0.5
+    assert np.all(res.path >= lo - 1e-9) and np.all(res.path <= hi + 1e-9)
+    assert dense_recheck(wall_world, res.path).collision_free
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"bounds_margin": -1.0}, "bounds_margin"),
+        ({"simplify_rounds": 0}, "simplify_rounds"),
+    ],
+)
+def test_plan_query_bad_options(wall_world, kwargs, match):
+    with pytest.raises(InputError, match=match):
+        plan_query(wall_world, Q_A, Q_B, **kwargs)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [({"local_margins": (0.5, -1)}, r"local_margins\[1\]"), ({"local_margins": "big"}, "local_margins"),
+     ({"local_time_fraction": 2.0}, "local_time_fraction")],
+)
+def test_plan_task_bad_options(pick_place, kwargs, match):
+    with pytest.raises(InputError, match=match):
+        plan_task(pick_place, **kwargs)
