@@ -24,8 +24,15 @@ right before the planner and the path simplifier are created. The optimizing pla
 (RRTstar, PRM, BITstar) get a path-length objective whose cost threshold (``COST_THRESHOLD``,
 finite but huge) any solution satisfies, so they return at their first solution instead of
 using the whole time limit. With a deterministic validity checker, the same seed then gives
-the same path for RRTConnect, RRTstar, BITstar and KPIECE1. OMPL's PRM builds its roadmap and
-checks for a solution in two threads, so its result can vary between runs with the same seed.
+the same path for RRTConnect, RRTstar, BITstar and KPIECE1.
+
+PRM: OMPL's ``PRM.solve`` grows the roadmap in one thread while a second thread searches it, so
+which roadmap it answers from depends on thread timing. Here PRM is run single-threaded instead:
+``PRM.growRoadmapPtc`` adds milestones in batches of ``PRM_BATCH`` (a milestone-count termination
+condition, no clock), and after each complete batch the query is answered on the roadmap from
+``PRM.getPlannerData``: start and goal are joined to their ``PRM_NEIGHBOURS`` nearest milestones
+with OMPL's motion check and the shortest path is found by Dijkstra (``scipy.sparse.csgraph``).
+A batch cut by the time limit is never queried, so a PRM result is repeatable for a seed too.
 """
 
 from __future__ import annotations
@@ -36,6 +43,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from ompl import base as ob
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 from ompl import geometric as og
 from ompl import util as ou
 
@@ -52,6 +61,8 @@ OPTIMIZING = frozenset({"RRTstar", "PRM", "BITstar"})
 SHORT_RANGE = frozenset({"RRT", "RRTstar"})
 SINGLE_TREE_RANGE = 0.5  # rad, joint-space extension length of RRT and RRTstar
 COST_THRESHOLD = 1.0e9  # path length [rad]; any solution satisfies it, so optimizing planners stop early
+PRM_BATCH = 50  # milestones added per roadmap round before each query
+PRM_NEIGHBOURS = 10  # roadmap milestones tried when joining the start and the goal (OMPL PRM's default k)
 SIMPLIFY_ROUNDS = 6  # default rounds of shortcutting (each a fixed amount of work)
 SIMPLIFY_MIN_GAIN = 0.005  # stop simplifying when a round shortens the path by less than this fraction
 
@@ -96,6 +107,61 @@ def seed_ompl(seed: int) -> None:
 
 def _state_to_array(state, n: int) -> np.ndarray:
     return np.fromiter((state[i] for i in range(n)), dtype=float, count=n)
+
+
+def _prm_query(algo, si, start, goal, nq: int):
+    """Shortest roadmap path start -> goal as a list of OMPL states, or None (single-threaded)."""
+    pd = ob.PlannerData(si)
+    algo.getPlannerData(pd)
+    n = pd.numVertices()
+    if n == 0:
+        return None
+    states = [pd.getVertex(i).getState() for i in range(n)]
+    V = np.array([_state_to_array(st, nq) for st in states]).reshape(n, nq)
+    rows, cols = [], []
+    for i in range(n):
+        for j in pd.getEdges(i):
+            rows.append(i)
+            cols.append(int(j))
+    # nodes n and n + 1 are the start and the goal
+    for node, st in ((n, start), (n + 1, goal)):
+        q = _state_to_array(st, nq)
+        for j in np.argsort(np.linalg.norm(V - q, axis=1), kind="stable")[:PRM_NEIGHBOURS]:
+            if si.checkMotion(st, states[j]):
+                rows.append(node)
+                cols.append(int(j))
+    if si.checkMotion(start, goal):
+        rows.append(n)
+        cols.append(n + 1)
+    P = np.vstack([V, _state_to_array(start, nq), _state_to_array(goal, nq)])
+    rows_a, cols_a = np.array(rows, dtype=int), np.array(cols, dtype=int)
+    w = np.linalg.norm(P[rows_a] - P[cols_a], axis=1) + 1e-12  # zero weights would read as "no edge"
+    graph = csr_matrix((w, (rows_a, cols_a)), shape=(n + 2, n + 2))
+    dist, pred = dijkstra(graph, directed=False, indices=n, return_predecessors=True)
+    if not np.isfinite(dist[n + 1]):
+        return None
+    order, k = [], n + 1
+    while k != n:
+        order.append(k)
+        k = int(pred[k])
+    order.append(n)
+    lookup = states + [start, goal]
+    return [lookup[k] for k in reversed(order)]
+
+
+def _solve_prm(algo, si, start, goal, nq: int, time_limit: float):
+    """Grow OMPL's PRM roadmap in fixed batches and query it after each; an og.PathGeometric or None."""
+    timed = ob.timedPlannerTerminationCondition(float(time_limit))
+    while not timed():
+        target = algo.milestoneCount() + PRM_BATCH
+        enough = ob.PlannerTerminationCondition(lambda: algo.milestoneCount() >= target)
+        algo.growRoadmapPtc(ob.plannerOrTerminationCondition(timed, enough))
+        if algo.milestoneCount() < target:  # cut by the clock: do not answer from a time-dependent roadmap
+            break
+        found = _prm_query(algo, si, start, goal, nq)
+        if found is not None:
+            return og.PathGeometric(si, found)
+    return None
 
 
 def _simplify(simplifier, path, rounds: int) -> None:
@@ -210,16 +276,21 @@ def plan_query(
     ou.setLogLevel(ou.LOG_NONE)  # failures are reported by PlanningError, not OMPL's console output
     try:
         t0 = time.perf_counter()
-        status = ss.solve(float(time_limit))
+        if planner == "PRM":
+            path = _solve_prm(algo, si, start, goal, nq, time_limit)
+            status_str = "Exact solution" if path is not None else "Timeout"
+        else:
+            status = ss.solve(float(time_limit))
+            status_str = status.asString()
+            path = ss.getSolutionPath() if ss.haveExactSolutionPath() else None
         t_plan = time.perf_counter() - t0
     finally:
         ou.setLogLevel(level)
-    if not ss.haveExactSolutionPath():
+    if path is None:
         raise PlanningError(
             f"{what}: no path found by {planner} within the time limit of {time_limit:g} s "
-            f"(OMPL status: {status.asString()}, seed {seed})"
+            f"(OMPL status: {status_str}, seed {seed})"
         )
-    path = ss.getSolutionPath()
     t1 = time.perf_counter()
     if simplify and path.getStateCount() > 2:
         _simplify(ss.getPathSimplifier(), path, int(simplify_rounds))
@@ -227,4 +298,4 @@ def plan_query(
     out = np.array([_state_to_array(path.getState(k), nq) for k in range(path.getStateCount())])
     out[0], out[-1] = q_start, q_goal
     log.debug("%s: %s found %d states in %.3f s (+%.3f s simplify)", what, planner, len(out), t_plan, t_simp)
-    return QueryResult(out, t_plan, t_simp, planner, status.asString())
+    return QueryResult(out, t_plan, t_simp, planner, status_str)

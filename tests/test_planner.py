@@ -86,7 +86,7 @@ def test_every_planner_solves_a_short_query(wall_world, planner):
     assert dense_recheck(wall_world, res.path).collision_free
 
 
-@pytest.mark.parametrize("planner", ["RRTConnect", "RRTstar", "BITstar", "KPIECE1"])
+@pytest.mark.parametrize("planner", ["RRTConnect", "RRTstar", "PRM", "BITstar", "KPIECE1"])
 def test_same_seed_gives_the_same_path(wall_world, planner):
     a = plan_query(wall_world, Q_A, Q_B, planner=planner, time_limit=10.0, seed=2).path
     b = plan_query(wall_world, Q_A, Q_B, planner=planner, time_limit=10.0, seed=2).path
