@@ -3,8 +3,9 @@
 Run: python benchmarks/bench_sim.py [--seed 0] [--repeats 1]
 Plans pick_place once, then runs one trial per condition (aided, centre, opposite) with the
 same operator and prints simulated time / wall time (target >= 20x). As a same-run baseline
-it times the per-tick pieces: the session tick alone, the planner's ``ik_step`` versus the
-loop's fused ``RobotFollower.step``, and one collision check (done every 10 ms).
+it times the per-tick pieces: the session tick alone, the planner's ``ik_step`` (validated
+call and its ``check=False`` fast path), the loop's ``RobotFollower.step`` (which calls that
+fast path), and one collision check (done every 10 ms).
 """
 
 from __future__ import annotations
@@ -63,10 +64,11 @@ def main() -> None:
     sess.tick(S)
     t_sess = _per_call(lambda: sess.tick(S), 20000)
     t_ik = _per_call(lambda: ik_step(scene.robot, q, T), 5000)
-    t_fused = _per_call(lambda: robot.step(T), 5000)
+    t_fast = _per_call(lambda: ik_step(scene.robot, q, T, check=False), 5000)
+    t_follow = _per_call(lambda: robot.step(T), 5000)
     t_coll = _per_call(lambda: ctx.world.in_collision_unchecked(q), 2000)
-    print(f"session tick {t_sess:.1f} µs; planner.ik_step {t_ik:.1f} µs vs fused RobotFollower.step {t_fused:.1f} µs "
-          f"({t_ik / t_fused:.1f}x); collision check {t_coll:.1f} µs (every 10 ms: {t_coll / 10:.1f} µs/tick)")
+    print(f"session tick {t_sess:.1f} µs; planner.ik_step {t_ik:.1f} µs (check=False {t_fast:.1f} µs), "
+          f"RobotFollower.step {t_follow:.1f} µs; collision check {t_coll:.1f} µs (every 10 ms: {t_coll / 10:.1f} µs/tick)")
 
 
 if __name__ == "__main__":

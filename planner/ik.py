@@ -14,6 +14,7 @@ and the Jacobian is ``Jlog6(e) @ J_local``. Joint limits are enforced by clippin
 from __future__ import annotations
 
 import logging
+import math
 from typing import NamedTuple, Optional
 
 import numpy as np
@@ -25,16 +26,16 @@ from teleresync.scenes.model import Robot
 
 log = logging.getLogger(__name__)
 
-_DATA_CACHE: dict[int, tuple[pin.Model, pin.Data]] = {}
+_LOCAL = pin.ReferenceFrame.LOCAL
 
+try:  # numpy's solver kernel without the Python-side checks of np.linalg.solve (1 µs vs 5 µs)
+    from numpy.linalg import _umath_linalg as _ul
 
-def _data_for(model: pin.Model) -> pin.Data:
-    """A Data object reused across ``ik_step`` calls for the same model (no per-tick allocation)."""
-    entry = _DATA_CACHE.get(id(model))
-    if entry is None or entry[0] is not model:
-        entry = (model, model.createData())
-        _DATA_CACHE[id(model)] = entry
-    return entry[1]
+    def _solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+        return _ul.solve1(A, b)
+
+except (ImportError, AttributeError):  # pragma: no cover - other numpy layouts
+    _solve = np.linalg.solve
 
 
 class IKStepResult(NamedTuple):
@@ -53,6 +54,141 @@ class IKStepResult(NamedTuple):
     rotation_error: float
 
 
+class _StepData:
+    """Per-robot constants and a preallocated Pinocchio ``Data`` for :func:`ik_step`."""
+
+    __slots__ = ("robot", "model", "data", "fid", "lo", "hi", "nq", "vector_space", "damp")
+
+    def __init__(self, robot: Robot):
+        model = robot.model
+        self.robot = robot
+        self.model = model
+        self.data = model.createData()
+        self.fid = int(robot.tcp_frame_id)
+        self.lo = np.asarray(robot.q_lo, dtype=float).copy()
+        self.hi = np.asarray(robot.q_hi, dtype=float).copy()
+        self.nq = int(model.nq)
+        # every joint with nq == nv (revolute, prismatic) integrates as q + dq
+        self.vector_space = model.nq == model.nv
+        self.damp: dict[float, np.ndarray] = {}  # damping^2 -> damping^2 * I (6x6)
+
+    def damping_matrix(self, d2: float) -> np.ndarray:
+        M = self.damp.get(d2)
+        if M is None:
+            if len(self.damp) > 8:
+                self.damp.clear()
+            M = self.damp[d2] = d2 * np.eye(6)
+        return M
+
+
+_STEP_CACHE: dict[int, _StepData] = {}
+
+
+def _step_data(robot: Robot) -> _StepData:
+    """The cached :class:`_StepData` of ``robot`` (built on first use)."""
+    sd = _STEP_CACHE.get(id(robot))
+    if sd is None or sd.robot is not robot:
+        if not isinstance(robot, Robot):
+            raise InputError(f"robot: expected a teleresync Robot, got {type(robot).__name__}")
+        sd = _StepData(robot)
+        _STEP_CACHE[id(robot)] = sd
+    return sd
+
+
+def _step_unchecked(sd: _StepData, data: pin.Data, q: np.ndarray, T_target: pin.SE3, iterations: int, d2: float, max_dq: float) -> IKStepResult:
+    """The hot path of :func:`ik_step`: no input checks; a non-finite result is a fault."""
+    m, fid = sd.model, sd.fid
+    lo, hi = sd.lo, sd.hi
+    qk = q
+    damp = sd.damping_matrix(d2)
+    try:
+        for _ in range(iterations):
+            pin.computeJointJacobians(m, data, qk)  # FK and the joint Jacobians in one pass
+            pin.updateFramePlacement(m, data, fid)
+            T_err = data.oMf[fid].actInv(T_target)
+            J = pin.Jlog6(T_err) @ pin.getFrameJacobian(m, data, fid, _LOCAL)
+            A = J @ J.T
+            A += damp
+            dq = J.T @ _solve(A, pin.log6(T_err).vector)
+            peak = float(np.abs(dq).max())
+            if not peak < math.inf:  # NaN or infinite: a fault, never a motion
+                return IKStepResult(q.copy(), False, math.nan, math.nan)
+            if peak > max_dq:
+                dq *= max_dq / peak
+            qk = qk + dq if sd.vector_space else pin.integrate(m, qk, dq)  # a new array: clip in place
+            np.maximum(qk, lo, out=qk)
+            np.minimum(qk, hi, out=qk)
+        pin.forwardKinematics(m, data, qk)
+        pin.updateFramePlacement(m, data, fid)
+        e0, e1, e2, e3, e4, e5 = pin.log6(data.oMf[fid].actInv(T_target)).vector.tolist()
+    except (np.linalg.LinAlgError, ValueError, RuntimeError, FloatingPointError):
+        return IKStepResult(q.copy(), False, math.nan, math.nan)
+    pe = math.sqrt(e0 * e0 + e1 * e1 + e2 * e2)
+    re = math.sqrt(e3 * e3 + e4 * e4 + e5 * e5)
+    if not (pe < math.inf and re < math.inf):
+        return IKStepResult(q.copy(), False, math.nan, math.nan)
+    return IKStepResult(qk, True, pe, re)
+
+
+def ik_step(
+    robot: Robot,
+    q: np.ndarray,
+    T_w_tcp_target: pin.SE3,
+    *,
+    iterations: int = 1,
+    damping: float = 1e-3,
+    max_dq: float = 0.2,
+    data: Optional[pin.Data] = None,
+    check: bool = True,
+) -> IKStepResult:
+    """A few damped-least-squares IK iterations towards a TCP target, for a control loop.
+
+    Each iteration: one kinematics pass (``computeJointJacobians``) gives the TCP pose and its
+    Jacobian; ``dq = J^T (J J^T + damping^2 I)^-1 e`` with ``e = log6(T_w_tcp(q)^-1 T_target)``
+    and ``J = Jlog6(e) J_local``; ``dq`` is scaled so that ``max |dq_i| <= max_dq``; the joints
+    are clipped to the limits. Per-robot constants and a Pinocchio ``Data`` are cached, so a
+    call allocates only the small result arrays.
+
+    Args:
+        robot: the robot (its ``model``, ``tcp_frame_id`` and joint limits are used).
+        q: (nq,) current configuration [rad].
+        T_w_tcp_target: commanded TCP pose in the world frame (pin.SE3).
+        iterations: DLS iterations this call (>= 1).
+        damping: DLS damping lambda [-] (on a twist error mixing m and rad), > 0.
+        max_dq: largest joint change per iteration [rad], > 0; larger steps are scaled down.
+        data: optional Pinocchio data of ``robot.model`` to use (else a per-robot cached one).
+        check: validate the arguments (default). ``False`` is the loop's fast path: the caller
+            guarantees a float (nq,) array ``q``, a ``pin.SE3`` target, ``iterations >= 1`` and
+            positive ``damping`` / ``max_dq``; numerical faults are still caught.
+
+    Returns:
+        :class:`IKStepResult`; the errors are those after the step. Never raises on numerical
+        trouble: on a non-finite ``q``, target or result, returns the input ``q`` (copied) with
+        ``ok=False``.
+
+    Raises:
+        InputError: (``check=True``) a malformed argument: ``q`` of the wrong shape, a target
+            that is not a ``pin.SE3``, ``iterations < 1``, ``damping`` or ``max_dq`` not > 0.
+    """
+    sd = _step_data(robot)
+    if data is None:
+        data = sd.data
+    if not check:
+        return _step_unchecked(sd, data, q, T_w_tcp_target, iterations, damping * damping, max_dq)
+    q_in = np.array(q, dtype=float)
+    if q_in.shape != (sd.nq,):
+        raise InputError(f"q: expected shape ({sd.nq},) for robot {robot.name}, got {q_in.shape}")
+    if not isinstance(T_w_tcp_target, pin.SE3):
+        raise InputError(f"T_w_tcp_target: expected a pinocchio.SE3, got {type(T_w_tcp_target).__name__}")
+    if isinstance(iterations, bool) or int(iterations) != iterations or int(iterations) < 1:
+        raise InputError(f"iterations: got {iterations!r}; allowed: an integer >= 1")
+    damping = _checks.positive(damping, "damping")
+    max_dq = _checks.positive(max_dq, "max_dq")
+    if not (np.isfinite(q_in).all() and np.isfinite(T_w_tcp_target.translation).all() and np.isfinite(T_w_tcp_target.rotation).all()):
+        return IKStepResult(q_in, False, math.nan, math.nan)
+    return _step_unchecked(sd, data, q_in, T_w_tcp_target, int(iterations), damping * damping, max_dq)
+
+
 def _pose_error(model: pin.Model, data: pin.Data, q: np.ndarray, fid: int, T_target: pin.SE3) -> tuple[pin.SE3, np.ndarray]:
     pin.framesForwardKinematics(model, data, q)
     T_err = data.oMf[fid].actInv(T_target)
@@ -69,55 +205,6 @@ def _dls_step(model, data, q, fid, T_err, err, damping, max_dq):
     if peak > max_dq:
         dq *= max_dq / peak
     return dq
-
-
-def ik_step(
-    robot: Robot,
-    q: np.ndarray,
-    T_w_tcp_target: pin.SE3,
-    *,
-    iterations: int = 1,
-    damping: float = 1e-3,
-    max_dq: float = 0.2,
-    data: Optional[pin.Data] = None,
-) -> IKStepResult:
-    """A few damped-least-squares IK iterations towards a TCP target, for a control loop.
-
-    Args:
-        robot: the robot (its ``model``, ``tcp_frame_id`` and joint limits are used).
-        q: (nq,) current configuration [rad].
-        T_w_tcp_target: commanded TCP pose in the world frame.
-        iterations: DLS iterations this call (>= 1).
-        damping: DLS damping lambda [-] (on a twist error mixing m and rad).
-        max_dq: largest joint change per iteration [rad]; larger steps are scaled down.
-        data: optional Pinocchio data to use (else a per-model cached one).
-
-    Returns:
-        :class:`IKStepResult`. Never raises on numerical trouble: on a non-finite ``q``,
-        target or result, returns the input ``q`` (copied) with ``ok=False``.
-    """
-    model = robot.model
-    data = _data_for(model) if data is None else data
-    q_in = np.asarray(q, dtype=float)
-    fault = IKStepResult(q_in.copy(), False, float("nan"), float("nan"))
-    try:
-        if q_in.shape != (model.nq,) or not np.all(np.isfinite(q_in)):
-            return fault
-        M = T_w_tcp_target.homogeneous
-        if not np.all(np.isfinite(M)):
-            return fault
-        fid = robot.tcp_frame_id
-        qk = q_in.copy()
-        T_err, err = _pose_error(model, data, qk, fid, T_w_tcp_target)
-        for _ in range(max(1, int(iterations))):
-            dq = _dls_step(model, data, qk, fid, T_err, err, damping, max_dq)
-            qk = np.clip(pin.integrate(model, qk, dq), robot.q_lo, robot.q_hi)
-            T_err, err = _pose_error(model, data, qk, fid, T_w_tcp_target)
-        if not (np.all(np.isfinite(qk)) and np.all(np.isfinite(err))):
-            return fault
-        return IKStepResult(qk, True, float(np.linalg.norm(err[:3])), float(np.linalg.norm(err[3:])))
-    except (np.linalg.LinAlgError, ValueError, RuntimeError, FloatingPointError):
-        return fault
 
 
 def _converge(robot, data, q, T_target, tol_pos, tol_rot, max_iters, damping):
