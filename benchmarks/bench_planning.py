@@ -8,6 +8,13 @@ Run:
     python benchmarks/bench_planning.py [--seeds 20] [--planners RRTConnect,RRTstar,PRM,BITstar,KPIECE1]
         [--time-limit 5] [--out benchmarks/out]
 
+Fairness of the peer comparison: both sides get the same queries, the same coal
+GeometryModel (self pairs and robot-obstacle pairs), the same 0.05 rad motion-check step and
+the same time limit. A run counts as solved only if its path joins start to goal and passes our
+dense re-check (pyroboplan's ``plan`` returns ``[]``, not None, on a timeout; an earlier version of
+this script counted those as solved). Both success counts and the ratio of medians are printed
+as measured, together with how many queries a straight joint segment already solves.
+
 Peer (optional; skipped with a message when absent). pyroboplan pins pin==4.0.0, so it is never a
 dependency: unpack its wheel and run it against the installed pin, in this benchmark only:
     pip download pyroboplan==1.3.1 --no-deps -d benchmarks/.peer
@@ -168,6 +175,7 @@ def main() -> None:
     robot, obstacles = ur5_cell()
     w5 = make_collision_world(robot, obstacles)
     queries = random_queries(w5, args.seeds, seed=0)
+    n_straight = sum(dense_recheck(w5, np.array([qa, qb])).collision_free for qa, qb in queries)
     single, single_raw = {}, {}
     for name in planners:
         runs, raw = [], []
@@ -207,7 +215,8 @@ def main() -> None:
         both = [k for k in range(len(queries)) if np.isfinite(peer[k]) and np.isfinite(single[ref][k][0])]
         cm_peer = float(np.median([peer[k] for k in both])) if both else float("nan")
         cm_ompl = float(np.median([single_raw[ref][k] for k in both])) if both else float("nan")
-        print(f"same {len(queries)} UR5 queries, same collision model (coal GeometryModel), successes checked by our dense re-check:")
+        print(f"same {len(queries)} UR5 queries, same collision model (coal GeometryModel), successes checked by our dense re-check "
+              f"({n_straight} of the queries have a collision-free straight joint segment):")
         print(f"  pyroboplan RRT-Connect: {pn}/{len(queries)} solved, median {pm * 1e3:.1f} ms, p90 {pp * 1e3:.1f} ms (no simplification)")
         print(f"  OMPL {ref}: {on}/{len(queries)} solved, median {om * 1e3:.1f} ms with simplification, {rm * 1e3:.1f} ms planning only")
         print(f"  ratio of medians (pyroboplan / OMPL): {pm / om:.1f}x incl. simplification, {pm / rm:.1f}x planning only; "
