@@ -31,7 +31,8 @@ which roadmap it answers from depends on thread timing. Here PRM is run single-t
 ``PRM.growRoadmapPtc`` adds milestones in batches of ``PRM_BATCH`` (a milestone-count termination
 condition, no clock), and after each complete batch the query is answered on the roadmap from
 ``PRM.getPlannerData``: start and goal are joined to their ``PRM_NEIGHBOURS`` nearest milestones
-with OMPL's motion check and the shortest path is found by Dijkstra (``scipy.sparse.csgraph``).
+with OMPL's motion check and the shortest path is found by Dijkstra (``scipy.sparse.csgraph``);
+the first query, before any milestone, is the direct start-goal motion, as in ``PRM.solve``.
 A batch cut by the time limit is never queried, so a PRM result is repeatable for a seed too.
 """
 
@@ -43,10 +44,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from ompl import base as ob
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 from ompl import geometric as og
 from ompl import util as ou
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
 
 from teleresync import _checks
 from teleresync.errors import InputError, PlanningError
@@ -114,10 +115,8 @@ def _prm_query(algo, si, start, goal, nq: int):
     pd = ob.PlannerData(si)
     algo.getPlannerData(pd)
     n = pd.numVertices()
-    if n == 0:
-        return None
     states = [pd.getVertex(i).getState() for i in range(n)]
-    V = np.array([_state_to_array(st, nq) for st in states]).reshape(n, nq)
+    V = np.array([_state_to_array(st, nq) for st in states], dtype=float).reshape(n, nq)
     rows, cols = [], []
     for i in range(n):
         for j in pd.getEdges(i):
@@ -126,13 +125,15 @@ def _prm_query(algo, si, start, goal, nq: int):
     # nodes n and n + 1 are the start and the goal
     for node, st in ((n, start), (n + 1, goal)):
         q = _state_to_array(st, nq)
-        for j in np.argsort(np.linalg.norm(V - q, axis=1), kind="stable")[:PRM_NEIGHBOURS]:
+        for j in np.argsort(np.linalg.norm(V - q, axis=1), kind="stable")[:PRM_NEIGHBOURS] if n else ():
             if si.checkMotion(st, states[j]):
                 rows.append(node)
                 cols.append(int(j))
     if si.checkMotion(start, goal):
         rows.append(n)
         cols.append(n + 1)
+    if not rows:
+        return None
     P = np.vstack([V, _state_to_array(start, nq), _state_to_array(goal, nq)])
     rows_a, cols_a = np.array(rows, dtype=int), np.array(cols, dtype=int)
     w = np.linalg.norm(P[rows_a] - P[cols_a], axis=1) + 1e-12  # zero weights would read as "no edge"
@@ -152,16 +153,17 @@ def _prm_query(algo, si, start, goal, nq: int):
 def _solve_prm(algo, si, start, goal, nq: int, time_limit: float):
     """Grow OMPL's PRM roadmap in fixed batches and query it after each; an og.PathGeometric or None."""
     timed = ob.timedPlannerTerminationCondition(float(time_limit))
-    while not timed():
+    while True:
+        found = _prm_query(algo, si, start, goal, nq)  # the first query has only start and goal
+        if found is not None:
+            return og.PathGeometric(si, found)
+        if timed():
+            return None
         target = algo.milestoneCount() + PRM_BATCH
         enough = ob.PlannerTerminationCondition(lambda: algo.milestoneCount() >= target)
         algo.growRoadmapPtc(ob.plannerOrTerminationCondition(timed, enough))
         if algo.milestoneCount() < target:  # cut by the clock: do not answer from a time-dependent roadmap
-            break
-        found = _prm_query(algo, si, start, goal, nq)
-        if found is not None:
-            return og.PathGeometric(si, found)
-    return None
+            return None
 
 
 def _simplify(simplifier, path, rounds: int) -> None:
