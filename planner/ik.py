@@ -95,7 +95,37 @@ def _step_data(robot: Robot) -> _StepData:
     return sd
 
 
-def _step_unchecked(sd: _StepData, data: pin.Data, q: np.ndarray, T_target: pin.SE3, iterations: int, d2: float, max_dq: float) -> IKStepResult:
+def _clamped(J, err, q, dq, z, lo, hi, damp) -> np.ndarray:
+    """Joint-limit clamping of a DLS step (the clamping loop of Baerlocher & Boulic 2004).
+
+    A joint whose step would cross its limit is moved exactly to the limit and taken out of
+    the Jacobian; the remaining joints solve for the rest of the error (plus their share of
+    the posture step ``z``, projected into the remaining null space). Plain clipping after the
+    step instead keeps the blocked joints in the solution: the step's direction and its
+    ``max_dq`` scaling are dominated by joints that cannot move, and the robot stalls.
+    """
+    free = np.ones(len(dq), dtype=bool)
+    fixed = np.zeros(len(dq))
+    for _ in range(len(dq)):
+        q_try = q + dq
+        over = free & ((q_try < lo) | (q_try > hi))
+        if not over.any():
+            break
+        fixed[over] = np.where(q_try[over] < lo[over], lo[over], hi[over]) - q[over]
+        free &= ~over
+        dq = fixed.copy()
+        if free.any():
+            Jf = J[:, free]
+            zf = z[free]
+            rest = err - J[:, ~free] @ fixed[~free] - Jf @ zf
+            dq[free] = zf + Jf.T @ _solve(Jf @ Jf.T + damp, rest)
+    return dq
+
+
+def _step_unchecked(
+    sd: _StepData, data: pin.Data, q: np.ndarray, T_target: pin.SE3, iterations: int, d2: float, max_dq: float,
+    posture: Optional[np.ndarray] = None, posture_gain: float = 0.0,
+) -> IKStepResult:
     """The hot path of :func:`ik_step`: no input checks; a non-finite result is a fault."""
     m, fid = sd.model, sd.fid
     lo, hi = sd.lo, sd.hi
@@ -109,7 +139,17 @@ def _step_unchecked(sd: _StepData, data: pin.Data, q: np.ndarray, T_target: pin.
             J = pin.Jlog6(T_err) @ pin.getFrameJacobian(m, data, fid, _LOCAL)
             A = J @ J.T
             A += damp
-            dq = J.T @ _solve(A, pin.log6(T_err).vector)
+            err = pin.log6(T_err).vector
+            if posture is None:
+                z = None
+                dq = J.T @ _solve(A, err)
+            else:  # secondary task in the null space: dq = z + J⁺ (e - J z), z = gain · (q_posture - q)
+                z = posture_gain * (posture - qk)
+                dq = z + J.T @ _solve(A, err - J @ z)
+            if sd.vector_space:
+                q_try = qk + dq
+                if (q_try < lo).any() or (q_try > hi).any():
+                    dq = _clamped(J, err, qk, dq, np.zeros_like(dq) if z is None else z, lo, hi, damp)
             peak = float(np.abs(dq).max())
             if not peak < math.inf:  # NaN or infinite: a fault, never a motion
                 return IKStepResult(q.copy(), False, math.nan, math.nan)
@@ -140,13 +180,20 @@ def ik_step(
     max_dq: float = 0.2,
     data: Optional[pin.Data] = None,
     check: bool = True,
+    q_posture: Optional[np.ndarray] = None,
+    posture_gain: float = 0.0,
 ) -> IKStepResult:
     """A few damped-least-squares IK iterations towards a TCP target, for a control loop.
 
     Each iteration: one kinematics pass (``computeJointJacobians``) gives the TCP pose and its
     Jacobian; ``dq = J^T (J J^T + damping^2 I)^-1 e`` with ``e = log6(T_w_tcp(q)^-1 T_target)``
-    and ``J = Jlog6(e) J_local``; ``dq`` is scaled so that ``max |dq_i| <= max_dq``; the joints
-    are clipped to the limits. Per-robot constants and a Pinocchio ``Data`` are cached, so a
+    and ``J = Jlog6(e) J_local``; a joint whose step would cross its limit is clamped at the
+    limit and removed from ``J``, the other joints re-solve for the rest of the error
+    (joint-limit clamping); with ``q_posture`` and ``posture_gain > 0`` a secondary posture
+    task ``z = posture_gain · (q_posture - q)`` is added in the null space of the TCP task,
+    ``dq = z + J⁺ (e - J z)`` (it keeps a redundant robot near a reference posture instead of
+    drifting into its joint limits); ``dq`` is scaled so that ``max |dq_i| <= max_dq``; the joints are
+    clipped to the limits. Per-robot constants and a Pinocchio ``Data`` are cached, so a
     call allocates only the small result arrays.
 
     Args:
@@ -157,6 +204,9 @@ def ik_step(
         damping: DLS damping lambda [-] (on a twist error mixing m and rad), > 0.
         max_dq: largest joint change per iteration [rad], > 0; larger steps are scaled down.
         data: optional Pinocchio data of ``robot.model`` to use (else a per-robot cached one).
+        q_posture: optional (nq,) reference posture [rad] for the null-space task (vector-space
+            models only: revolute and prismatic joints).
+        posture_gain: fraction of ``q_posture - q`` requested per iteration [-], in [0, 1].
         check: validate the arguments (default). ``False`` is the loop's fast path: the caller
             guarantees a float (nq,) array ``q``, a ``pin.SE3`` target, ``iterations >= 1`` and
             positive ``damping`` / ``max_dq``; numerical faults are still caught.
@@ -167,14 +217,15 @@ def ik_step(
         ``ok=False``.
 
     Raises:
-        InputError: (``check=True``) a malformed argument: ``q`` of the wrong shape, a target
-            that is not a ``pin.SE3``, ``iterations < 1``, ``damping`` or ``max_dq`` not > 0.
+        InputError: (``check=True``) a malformed argument: ``q`` or ``q_posture`` of the wrong
+            shape, a target that is not a ``pin.SE3``, ``iterations < 1``, ``damping`` or
+            ``max_dq`` not > 0, ``posture_gain`` outside [0, 1].
     """
     sd = _step_data(robot)
     if data is None:
         data = sd.data
     if not check:
-        return _step_unchecked(sd, data, q, T_w_tcp_target, iterations, damping * damping, max_dq)
+        return _step_unchecked(sd, data, q, T_w_tcp_target, iterations, damping * damping, max_dq, q_posture, posture_gain)
     q_in = np.array(q, dtype=float)
     if q_in.shape != (sd.nq,):
         raise InputError(f"q: expected shape ({sd.nq},) for robot {robot.name}, got {q_in.shape}")
@@ -184,9 +235,18 @@ def ik_step(
         raise InputError(f"iterations: got {iterations!r}; allowed: an integer >= 1")
     damping = _checks.positive(damping, "damping")
     max_dq = _checks.positive(max_dq, "max_dq")
+    posture_gain = _checks.positive(posture_gain, "posture_gain", allow_zero=True)
+    if posture_gain > 1.0:
+        raise InputError(f"posture_gain: got {posture_gain!r}; allowed: a number in [0, 1]")
+    if q_posture is not None:
+        if not sd.vector_space:
+            raise InputError(f"q_posture: robot {robot.name} has nq != nv; a posture task needs revolute or prismatic joints only")
+        q_posture = _checks.finite_array(q_posture, "q_posture", (sd.nq,))
+    if posture_gain == 0.0:
+        q_posture = None
     if not (np.isfinite(q_in).all() and np.isfinite(T_w_tcp_target.translation).all() and np.isfinite(T_w_tcp_target.rotation).all()):
         return IKStepResult(q_in, False, math.nan, math.nan)
-    return _step_unchecked(sd, data, q_in, T_w_tcp_target, int(iterations), damping * damping, max_dq)
+    return _step_unchecked(sd, data, q_in, T_w_tcp_target, int(iterations), damping * damping, max_dq, q_posture, posture_gain)
 
 
 def _pose_error(model: pin.Model, data: pin.Data, q: np.ndarray, fid: int, T_target: pin.SE3) -> tuple[pin.SE3, np.ndarray]:

@@ -10,7 +10,9 @@ Each tick ``k`` (time ``t = k · dt``):
    pulls the hand there; when coupled, the path-guidance field if ``path_guidance`` is on,
    else the guide fades out;
 4. send the force to the device;
-5. when coupled, one DLS IK step of the robot towards the commanded TCP. **While decoupled the
+5. when coupled, one DLS IK step of the robot towards the commanded TCP (with a null-space
+   pull, ``ik_posture_rate``, towards the planned joints at the path point nearest the
+   command, refreshed every ``collision_period``). **While decoupled the
    robot's joints are not stepped at all** (the robot is detached and holds its pose); on a
    faulty device sample (the session reports a ``fault``) the force is zero and the robot is
    not stepped either.
@@ -30,7 +32,7 @@ from __future__ import annotations
 import logging
 import math
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Optional
 
 import numpy as np
@@ -64,6 +66,8 @@ class LoopOptions:
     ik_error_limit: float = 0.02  # TCP tracking error that counts as an IK failure [m]
     ik_damping: float = 0.02  # DLS damping [-] (0.02 keeps the wrist singularities of the planned UR10 path tame)
     ik_max_dq: float = 0.2  # largest joint step per tick [rad]
+    ik_posture_rate: float = 2.0  # null-space pull towards the planned joints at the nearest path point [1/s] (0: off)
+    guide_hand_speed: float = 0.30  # hand speed [m/s] the guide's rate limit must follow: max_step >= k · v · dt (0: the guide's default)
     path_guidance: bool = False  # render the path-guidance field while coupled
     aid_margin: float = 0.0  # shrink the box Algorithm 1 fits into by this much per face, in h [m] (0: the paper's)
     record_ticks: bool = False  # keep every tick (commanded TCP, q, clutch, coupled, force) in memory
@@ -72,6 +76,10 @@ class LoopOptions:
         for name in ("dt", "max_time", "collision_period", "log_period", "goal_tolerance", "ik_error_limit", "ik_damping", "ik_max_dq"):
             _checks.positive(getattr(self, name), f"LoopOptions.{name}")
         _checks.positive(self.aid_margin, "LoopOptions.aid_margin", allow_zero=True)
+        _checks.positive(self.ik_posture_rate, "LoopOptions.ik_posture_rate", allow_zero=True)
+        _checks.positive(self.guide_hand_speed, "LoopOptions.guide_hand_speed", allow_zero=True)
+        if self.ik_posture_rate * self.dt > 1.0:
+            raise InputError(f"LoopOptions.ik_posture_rate: got {self.ik_posture_rate!r} 1/s; allowed: at most 1/dt = {1.0 / self.dt:g}")
         if self.log_period < self.dt or self.collision_period < self.dt:
             raise InputError(f"LoopOptions: log_period and collision_period must be >= dt ({self.dt}), got {self.log_period}, {self.collision_period}")
 
@@ -203,6 +211,10 @@ class TrialResult:
         time in collision [s]. n_ik_failures, n_joint_limit, n_faults: event counts.
         max_force_n: largest |force| sent [N]; force_bound_n: the guide's hard bound [N].
         ticks: ticks run; wall_s: wall-clock time of the loop [s].
+        log: the subsampled :class:`TrialLog`. ticks_record: every tick (``record_ticks``).
+        session_history: the session's :class:`~teleresync.mapping.session.SyncEvent` list
+        (time, camera, scales, T_w_vh, T_vhip_tcp, T_w_tcp, reason); session_events: its
+        :class:`~teleresync.mapping.session.SessionEvent` list.
     """
 
     completed: bool
@@ -222,17 +234,39 @@ class TrialResult:
     wall_s: float
     log: Optional[TrialLog] = None
     ticks_record: Optional[dict] = None
+    session_history: list = field(default_factory=list)
+    session_events: list = field(default_factory=list)
 
     def metrics(self) -> dict:
         """The scalar metrics as a JSON-ready dict."""
-        d = asdict(self)
-        d.pop("log")
-        d.pop("ticks_record")
+        d = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in _NOT_METRICS}
         return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in d.items()}
 
     @property
     def events(self) -> list[LoopEvent]:
+        """The loop's events (the session's and the loop's own, time-sorted)."""
         return [] if self.log is None else self.log.events
+
+
+_NOT_METRICS = ("log", "ticks_record", "session_history", "session_events")
+
+
+def make_guide(device: DeviceSpec, options: LoopOptions = LoopOptions()) -> Guide:
+    """The device's guide (:meth:`Guide.from_device`) with a rate limit that a moving hand cannot hit.
+
+    The guide limits the change of its force to ``max_step`` per tick (20 N/s by default) to
+    smooth switch-on and target jumps. Applied to the spring's response to the *hand's own
+    motion* (``k · v``), the limit makes the force lag the hand, and a lagging spring feeds
+    energy into the hand: with a stiff preset (omega.3, k = 800 N/m: 240 N/s at 0.3 m/s) the
+    hand settled into a ~10 mm, ~3 Hz limit cycle around HIP_new and never re-coupled. So the
+    step is raised to at least ``k · options.guide_hand_speed · dt``; the ramp-in
+    (``rise_time``) and fade-out still smooth the switching, and the hard bound is unchanged.
+    """
+    base = Guide.from_device(device)
+    if options.guide_hand_speed <= 0.0:
+        return base
+    step = max(base.options.max_step, float(device.stiffness) * options.guide_hand_speed * base.options.period)
+    return Guide.from_device(device, max_step=step)
 
 
 def _xyzquat(T: pin.SE3) -> np.ndarray:
@@ -273,11 +307,13 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
     o = options
     task, scene = ctx.task, ctx.scene
     dt = o.dt
-    robot = RobotFollower(scene.robot, task.joint_path[0], damping=o.ik_damping, max_dq=o.ik_max_dq)
+    posture_gain = o.ik_posture_rate * dt if scene.robot.model.nq == scene.robot.model.nv else 0.0
+    robot = RobotFollower(scene.robot, task.joint_path[0], damping=o.ik_damping, max_dq=o.ik_max_dq, posture_gain=posture_gain)
+    robot.set_posture(task.joint_path[0])
     T0 = robot.tcp()
     S_t, S_r = ctx.translation_scale, ctx.rotation_scale
     session = TeleopSession(T0, scene.cameras, ctx.camera, translation_scale=S_t, rotation_scale=S_r, dt=dt)
-    guide = Guide.from_device(ctx.device)
+    guide = make_guide(ctx.device, o)
     pp = ctx.prepared()
     box_lo_vh, box_hi_vh = ctx.box_vh
     if o.aid_margin > 0.0:
@@ -363,6 +399,8 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
         view.T_w_tcp = T_cmd
         view.p_w_tcp = T_cmd.translation
         if coupled and not fault:
+            if posture_gain > 0.0 and k % k_coll == 0:
+                robot.set_posture(task.joint_path[ctx.path_prepared.nearest(T_cmd.translation)])
             res = robot.step(T_cmd)
             # rising edges with hysteresis: an episode ends below half the error limit / 1 mrad off the limits
             if not ik_bad:
@@ -457,4 +495,6 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
         wall_s=float(wall),
         log=tlog,
         ticks_record=ticks_record,
+        session_history=list(session.history),
+        session_events=list(session.events),
     )

@@ -4,7 +4,10 @@
 damped-least-squares step: pose error ``log6(T_w_tcp(q)^-1 · T_target)`` in the TCP frame,
 Jacobian ``Jlog6 · J_local``, joint step scaled to ``max_dq``, clipped to the limits) on its
 unchecked fast path, with arguments validated once here. The reported tracking error is the
-error *after* the step.
+error *after* the step. With ``posture_gain > 0`` the step also pulls the joints towards a
+reference posture in the null space of the TCP task (the loop sets it to the planned joint
+configuration at the path point nearest the commanded TCP): without it a redundant arm
+(Panda, 7 joints) drifts along its self-motion manifold into its joint limits and stalls.
 
 A non-finite target or result never moves the robot: ``q`` is kept and the step reports
 failure (CONVENTIONS: a numerical fault never becomes a motion command).
@@ -41,9 +44,13 @@ class RobotFollower:
         q0: (nq,) initial configuration [rad].
         damping: DLS damping λ [-]. max_dq: largest joint change per step [rad].
         limit_tol: a joint within this of a limit counts as "at the limit" [rad].
+        posture_gain: null-space pull towards the posture set by :meth:`set_posture`, as the
+            fraction of the posture error requested per step [-] (0: none).
     """
 
-    def __init__(self, robot: Robot, q0: np.ndarray, *, damping: float = 1e-3, max_dq: float = 0.2, limit_tol: float = 1e-9):
+    def __init__(
+        self, robot: Robot, q0: np.ndarray, *, damping: float = 1e-3, max_dq: float = 0.2, limit_tol: float = 1e-9, posture_gain: float = 0.0
+    ):
         if not isinstance(robot, Robot):
             raise InputError(f"robot: expected a teleresync Robot, got {type(robot).__name__}")
         self.robot = robot
@@ -55,6 +62,17 @@ class RobotFollower:
         self._hi = np.asarray(robot.q_hi, dtype=float) - limit_tol
         self.damping = _checks.positive(damping, "damping")
         self.max_dq = _checks.positive(max_dq, "max_dq")
+        self.posture_gain = _checks.positive(posture_gain, "posture_gain", allow_zero=True)
+        if self.posture_gain > 1.0:
+            raise InputError(f"posture_gain: got {posture_gain!r}; allowed: a number in [0, 1]")
+        if self.posture_gain > 0.0 and robot.model.nq != robot.model.nv:
+            raise InputError(f"posture_gain: robot {robot.name} has nq != nv; a posture task needs revolute or prismatic joints only")
+        self._posture = None
+
+    def set_posture(self, q_posture: np.ndarray) -> None:
+        """The reference posture (nq,) [rad] of the null-space task (used when ``posture_gain > 0``)."""
+        if self.posture_gain > 0.0:
+            self._posture = _checks.finite_array(q_posture, "q_posture", (self.model.nq,))
 
     def tcp(self) -> pin.SE3:
         """The TCP pose T_w_tcp at the current joints (a copy)."""
@@ -63,7 +81,10 @@ class RobotFollower:
 
     def step(self, T_w_target: pin.SE3) -> StepResult:
         """One DLS step towards ``T_w_target`` (pin.SE3, world); updates :attr:`q` unless it faults."""
-        res = ik_step(self.robot, self.q, T_w_target, damping=self.damping, max_dq=self.max_dq, data=self.data, check=False)
+        res = ik_step(
+            self.robot, self.q, T_w_target, damping=self.damping, max_dq=self.max_dq, data=self.data, check=False,
+            q_posture=self._posture, posture_gain=self.posture_gain,
+        )
         if not res.ok:
             return StepResult(False, res.position_error, res.rotation_error, False)
         q = res.q

@@ -134,17 +134,65 @@ def test_exact_follower_equals_cover_on_random_slices_and_scales(world, start, l
     assert r.n_resyncs == ctx.lower_bound()
 
 
+def _session_output(r):
+    """Everything the session produced in a trial, as comparable plain values."""
+    hist = [
+        (h.t, h.camera, h.translation_scale, h.rotation_scale, h.T_w_vh.homogeneous.tolist(), h.T_vhip_tcp.homogeneous.tolist(),
+         h.T_w_tcp.homogeneous.tolist(), str(h.reason))
+        for h in r.session_history
+    ]
+    events = [(e.t, e.kind, e.detail) for e in r.session_events]
+    return hist, events
+
+
+def _assert_same_trial(live, replay):
+    for key in ("tcp_cmd", "q", "force", "clutch", "coupled"):
+        assert np.array_equal(live.ticks_record[key], replay.ticks_record[key]), key
+    assert _session_output(live) == _session_output(replay)
+    assert [(e.t, e.kind, e.detail, e.data) for e in live.events] == [(e.t, e.kind, e.detail, e.data) for e in replay.events]
+    assert live.metrics() | {"wall_s": 0} == replay.metrics() | {"wall_s": 0}
+    a, b = live.log.to_dict(), replay.log.to_dict()
+    assert a == b
+
+
 @pytest.mark.parametrize("suffix", [".csv", ".json"])
 def test_replay_reproduces_the_live_session(world, tmp_path, suffix):
+    """Same session output: every commanded TCP pose (each tick), the sync history (time,
+    camera, S_t, S_r, T_w_vh, T_vhip_tcp, T_w_tcp, reason), the session and loop events, the
+    joints, forces, metrics and the whole subsampled log."""
     ctx = world["seg"]
     rec = Recorder(_operator(ctx, "aided", 11))
     live = run_trial(ctx, rec, aided=True, options=REC)
+    assert len(live.session_history) >= 2 and live.session_events
     f = rec.save(tmp_path / f"run{suffix}")
     replay = run_trial(ctx, ReplayDevice(load_recording(f)), aided=True, options=REC)
-    assert np.array_equal(live.ticks_record["tcp_cmd"], replay.ticks_record["tcp_cmd"])
-    assert np.array_equal(live.ticks_record["q"], replay.ticks_record["q"])
-    assert [(e.t, e.kind, e.detail) for e in live.events] == [(e.t, e.kind, e.detail) for e in replay.events]
-    assert live.n_resyncs == replay.n_resyncs and live.time_s == replay.time_s
+    _assert_same_trial(live, replay)
+    # and the comparison is sharp: a replay that differs by one clutch sample is caught
+    r0 = load_recording(f)
+    i = int(np.flatnonzero(np.diff(r0.clutch.astype(int)) != 0)[1]) + 1  # the second clutch edge
+    clutch = r0.clutch.copy()
+    clutch[i] = clutch[i - 1]
+    off = run_trial(ctx, ReplayDevice(type(r0)(r0.t, r0.xyzquat, clutch)), aided=True, options=REC)
+    with pytest.raises(AssertionError):
+        _assert_same_trial(live, off)
+
+
+def test_stiff_device_hand_settles_at_hip_new(world):
+    """Sensitivity regression (omega.3, k = 800 N/m): the guide's 20 N/s rate limit made the
+    spring lag the hand, a ~10 mm / 3 Hz limit cycle around HIP_new, and the operator never
+    re-coupled (this trial timed out at every max_time). The loop's guide now follows the hand."""
+    from teleresync.scenes import device_preset
+    from teleresync.sim.loop import make_guide
+
+    dev = device_preset("omega3")
+    ctx = SimContext(world["scene"], world["seg"].task, device=dev)
+    guide = make_guide(dev, LoopOptions())
+    assert guide.options.max_step >= dev.stiffness * LoopOptions().guide_hand_speed * guide.options.period
+    assert guide.bound == min(dev.max_force, guide.options.max_force)
+    r = run_trial(ctx, _operator(ctx, "aided", 9), aided=True, options=LoopOptions(max_time=30.0, record_ticks=True))
+    assert r.completed
+    f = np.linalg.norm(r.ticks_record["force"], axis=1)
+    assert f.max() <= guide.bound + 1e-12
 
 
 class _Faulty:
