@@ -273,7 +273,7 @@ def simulate_cmd(
         if json_out is not None:
             import json as _json
 
-            from teleresync.sim.device import write_text_atomic
+            from teleresync._io import write_text_atomic
 
             sens_path = json_out.with_name(json_out.stem + "_sensitivity.json")
             doc = [{"factor": r.factor, "setting": r.setting, "survives": r.survives(), **r.result.to_dict()} for r in rows]

@@ -21,7 +21,6 @@ import io
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional, Protocol, Union, runtime_checkable
@@ -30,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from teleresync import _checks
+from teleresync._io import write_text_atomic
 from teleresync.errors import InputError
 
 COLUMNS: tuple[str, ...] = ("t", "x", "y", "z", "qx", "qy", "qz", "qw", "clutch")
@@ -149,25 +149,7 @@ class Recording:
             text = buf.getvalue()
         else:
             text = json.dumps({"format": 1, **cols})
-        return write_text_atomic(path, text)
-
-
-def write_text_atomic(path: Union[str, os.PathLike], text: str) -> Path:
-    """Write ``text`` to ``path`` atomically (temp file in the same folder, then ``os.replace``)."""
-    path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise InputError(f"path: folder {str(folder)!r} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-    return path
+        return write_text_atomic(path, text, field="path")
 
 
 def _validate_columns(t: np.ndarray, x: np.ndarray, clutch: np.ndarray, where: str = "recording") -> None:

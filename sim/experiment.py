@@ -33,7 +33,7 @@ from teleresync import _checks
 from teleresync.errors import InputError
 from teleresync.scenes import device_preset, device_presets, load_scene
 from teleresync.scenes.model import DeviceSpec, Scene
-from teleresync.sim.device import write_text_atomic
+from teleresync._io import write_text_atomic
 from teleresync.sim.loop import LoopOptions, SimContext, run_trial
 from teleresync.sim.operator import STRATEGIES, UNAIDED, OperatorRanges, SimulatedOperator
 from teleresync.sim.task import SimTask
