@@ -19,7 +19,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Optional
@@ -28,6 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from teleresync import _checks
+from teleresync._io import write_text_atomic
 from teleresync.errors import InputError
 
 FORMAT_VERSION = 1
@@ -215,17 +215,7 @@ class PlannedPath:
         """Write ``path.json`` atomically (temp file in the same folder, then ``os.replace``)."""
         path = Path(path)
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w") as fh:
-                json.dump(self.to_dict(), fh)
-                fh.write("\n")
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
-        return path
+        return write_text_atomic(path, json.dumps(self.to_dict()) + "\n", field="--out")
 
 
 def _key(d: dict, key: str, where: str):
