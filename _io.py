@@ -61,3 +61,20 @@ def write_text_atomic(path: PathLike, text: str, *, field: str = "output") -> Pa
 def write_json_atomic(path: PathLike, data: Any, *, field: str = "output", indent: int | None = 1) -> Path:
     """Write ``data`` as JSON to ``path`` atomically; return the path."""
     return write_text_atomic(path, json.dumps(data, indent=indent), field=field)
+
+
+def read_json(path: PathLike, what: str) -> Any:
+    """Read and parse a JSON file; ``what`` names it in errors (e.g. "path file").
+
+    Raises:
+        InputError: the file cannot be read, or is not valid JSON (with the line).
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"{what}: cannot read {str(p)!r}: {exc.strerror or exc}") from exc
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc

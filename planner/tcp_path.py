@@ -27,7 +27,7 @@ import numpy as np
 import pinocchio as pin
 
 from teleresync import _checks
-from teleresync._io import write_text_atomic
+from teleresync._io import read_json, write_text_atomic
 from teleresync.errors import InputError
 
 FORMAT_VERSION = 1
@@ -332,13 +332,4 @@ def load_path(path: str | os.PathLike) -> PlannedPath:
     Raises:
         InputError: missing file, invalid JSON, or a missing/malformed key (named in the message).
     """
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"path file: cannot read {str(path)!r}: {exc.strerror or exc}") from exc
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
-    return path_from_dict(d, where=str(path))
+    return path_from_dict(read_json(path, "path file"), where=str(path))

@@ -8,7 +8,6 @@ say what was drawn (tests compare them with the computation).
 
 from __future__ import annotations
 
-import json
 import logging
 import os
 from dataclasses import dataclass, field
@@ -23,7 +22,7 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
 from teleresync import _checks  # noqa: E402
-from teleresync._io import atomic_path  # noqa: E402
+from teleresync._io import atomic_path, read_json  # noqa: E402
 from teleresync.errors import InputError  # noqa: E402
 from teleresync.guidance import cover_path, guidance_force, place_workspace, vh_axes  # noqa: E402
 from teleresync.mapping import unscale_position  # noqa: E402
@@ -362,12 +361,7 @@ def load_results(path: str | os.PathLike) -> dict:
     from teleresync.sim.operator import STRATEGIES
 
     p = Path(path)
-    try:
-        d = json.loads(p.read_text())
-    except OSError as exc:
-        raise InputError(f"results file: cannot read {str(p)!r}: {exc.strerror or exc}") from exc
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{p}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    d = read_json(p, "results file")
     trials = d.get("trials") if isinstance(d, dict) else None
     if not isinstance(trials, list) or not trials:
         raise InputError(f"{p}: expected a non-empty 'trials' list (the JSON of `teleresync simulate --json`)")

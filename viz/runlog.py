@@ -33,6 +33,7 @@ import numpy as np
 import pinocchio as pin
 
 from teleresync import _checks
+from teleresync._io import read_json
 from teleresync.errors import InputError
 from teleresync.guidance import cover_path, guidance_force
 from teleresync.mapping import TeleopSession, unscale_position
@@ -247,14 +248,7 @@ def load_run(path: str | os.PathLike, scene: Optional[Scene] = None) -> RunTrace
     With ``scene``, a ``teleresync.sim`` trial log is accepted too (:func:`run_from_sim_log`).
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"run file: cannot read {str(path)!r}: {exc.strerror or exc}") from exc
-    try:
-        d = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from exc
+    d = read_json(path, "run file")
     if isinstance(d, dict) and d.get("kind") != "teleresync-run" and scene is not None and ("log" in d or "hip" in d):
         return run_from_sim_log(d, scene, where=str(path))
     return run_from_dict(d, where=str(path))
