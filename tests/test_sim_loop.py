@@ -7,7 +7,7 @@ import json
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from teleresync.guidance import cover_path
@@ -47,6 +47,10 @@ def _operator(ctx, strategy, seed):
 
 
 REC = LoopOptions(record_ticks=True, max_time=60.0)
+# The exact follower must reach the last path point itself: with the default 1 cm goal
+# tolerance a slice whose last point lies within 1 cm of the previous cover box ends one
+# re-sync early (found by hypothesis on the seed-0 path: start 0.09375, 101 points, S_t 2).
+EXACT = LoopOptions(goal_tolerance=1e-4)
 
 
 @pytest.fixture(scope="module")
@@ -113,7 +117,7 @@ def test_force_bound_over_random_operators_with_path_guidance(world, seed):
 def test_exact_follower_equals_optimal_cover_full_task(world, camera):
     scene = world["scene"]
     ctx = SimContext(scene, world["full"].task, camera=camera)
-    r = run_trial(ctx, ExactFollower(ctx.task, ctx.device), aided=True)
+    r = run_trial(ctx, ExactFollower(ctx.task, ctx.device), aided=True, options=EXACT)
     lo, hi = ctx.box_vh
     cover = cover_path(ctx.task.points_w, scene.cameras[camera].R_w_cam, lo, hi)
     assert r.completed
@@ -124,12 +128,13 @@ def test_exact_follower_equals_optimal_cover_full_task(world, camera):
 
 @settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(start=st.floats(0.0, 0.9), length=st.integers(20, 400), scale=st.sampled_from([2.0, 3.0, 6.0]))
+@example(start=0.09375, length=101, scale=2.0)
 def test_exact_follower_equals_cover_on_random_slices_and_scales(world, start, length, scale):
     n = len(world["path"].tcp_path)
     i0 = int(start * (n - 21))
     task = SimTask.from_path("pick_place", world["path"], start=i0, stop=min(n, i0 + length))
     ctx = SimContext(world["scene"], task, translation_scale=scale)
-    r = run_trial(ctx, ExactFollower(task, ctx.device), aided=True)
+    r = run_trial(ctx, ExactFollower(task, ctx.device), aided=True, options=EXACT)
     assert r.completed
     assert r.n_resyncs == ctx.lower_bound()
 
