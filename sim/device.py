@@ -29,7 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from teleresync import _checks
-from teleresync._io import write_text_atomic
+from teleresync._io import read_json, write_text_atomic
 from teleresync.errors import InputError
 
 COLUMNS: tuple[str, ...] = ("t", "x", "y", "z", "qx", "qy", "qz", "qw", "clutch")
@@ -224,8 +224,11 @@ def load_recording(path: Union[str, os.PathLike]) -> Recording:
     where = str(path)
     if not path.is_file():
         raise InputError(f"recording: file {where!r} does not exist")
-    text = path.read_text(encoding="utf-8")
     if path.suffix.lower() == ".csv":
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InputError(f"recording: cannot read {where!r}: {exc}") from exc
         reader = csv.reader(io.StringIO(text))
         rows = [r for r in reader if r]
         if not rows:
@@ -238,10 +241,7 @@ def load_recording(path: Union[str, os.PathLike]) -> Recording:
             for h, v in zip(header, r):
                 cols[h].append(v.strip())
         return _from_columns(cols, where)
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{where}: not valid JSON: {exc}") from exc
+    data = read_json(path, "recording")
     if not isinstance(data, dict):
         raise InputError(f"{where}: expected a JSON object of column arrays ({', '.join(COLUMNS)})")
     for c in COLUMNS:
