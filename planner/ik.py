@@ -57,7 +57,7 @@ class IKStepResult(NamedTuple):
 class _StepData:
     """Per-robot constants and a preallocated Pinocchio ``Data`` for :func:`ik_step`."""
 
-    __slots__ = ("robot", "model", "data", "fid", "lo", "hi", "nq", "vector_space", "damp")
+    __slots__ = ("robot", "model", "data", "fid", "lo", "hi", "lo_list", "hi_list", "nq", "vector_space", "damp")
 
     def __init__(self, robot: Robot):
         model = robot.model
@@ -67,6 +67,8 @@ class _StepData:
         self.fid = int(robot.tcp_frame_id)
         self.lo = np.asarray(robot.q_lo, dtype=float).copy()
         self.hi = np.asarray(robot.q_hi, dtype=float).copy()
+        self.lo_list: list[float] = self.lo.tolist()  # plain floats: a 6-7 joint limit test is 4x cheaper in Python
+        self.hi_list: list[float] = self.hi.tolist()
         self.nq = int(model.nq)
         # every joint with nq == nv (revolute, prismatic) integrates as q + dq
         self.vector_space = model.nq == model.nv
@@ -93,6 +95,14 @@ def _step_data(robot: Robot) -> _StepData:
         sd = _StepData(robot)
         _STEP_CACHE[id(robot)] = sd
     return sd
+
+
+def _outside(q: np.ndarray, lo: list, hi: list) -> bool:
+    """True if a joint of ``q`` is outside [lo, hi] (False for NaN: the caller checks finiteness)."""
+    for x, a, b in zip(q.tolist(), lo, hi):
+        if x < a or x > b:
+            return True
+    return False
 
 
 def _clamped(J, err, q, dq, z, lo, hi, damp) -> np.ndarray:
@@ -146,18 +156,19 @@ def _step_unchecked(
             else:  # secondary task in the null space: dq = z + J⁺ (e - J z), z = gain · (q_posture - q)
                 z = posture_gain * (posture - qk)
                 dq = z + J.T @ _solve(A, err - J @ z)
-            if sd.vector_space:
-                q_try = qk + dq
-                if (q_try < lo).any() or (q_try > hi).any():
-                    dq = _clamped(J, err, qk, dq, np.zeros_like(dq) if z is None else z, lo, hi, damp)
+            clip = not sd.vector_space
+            if not clip and _outside(qk + dq, sd.lo_list, sd.hi_list):
+                dq = _clamped(J, err, qk, dq, np.zeros_like(dq) if z is None else z, lo, hi, damp)
+                clip = True  # clamped joints land on their limits up to rounding
             peak = float(np.abs(dq).max())
             if not peak < math.inf:  # NaN or infinite: a fault, never a motion
                 return IKStepResult(q.copy(), False, math.nan, math.nan)
             if peak > max_dq:
                 dq *= max_dq / peak
-            qk = qk + dq if sd.vector_space else pin.integrate(m, qk, dq)  # a new array: clip in place
-            np.maximum(qk, lo, out=qk)
-            np.minimum(qk, hi, out=qk)
+            qk = qk + dq if sd.vector_space else pin.integrate(m, qk, dq)
+            if clip or _outside(qk, sd.lo_list, sd.hi_list):  # qk is a new array: clip in place
+                np.maximum(qk, lo, out=qk)
+                np.minimum(qk, hi, out=qk)
         pin.forwardKinematics(m, data, qk)
         pin.updateFramePlacement(m, data, fid)
         e0, e1, e2, e3, e4, e5 = pin.log6(data.oMf[fid].actInv(T_target)).vector.tolist()

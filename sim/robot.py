@@ -60,6 +60,7 @@ class RobotFollower:
         self.q = _checks.finite_array(q0, "q0", (robot.model.nq,)).astype(float, copy=True)
         self._lo = np.asarray(robot.q_lo, dtype=float) + _checks.positive(limit_tol, "limit_tol", allow_zero=True)
         self._hi = np.asarray(robot.q_hi, dtype=float) - limit_tol
+        self._lo_list, self._hi_list = self._lo.tolist(), self._hi.tolist()
         self.damping = _checks.positive(damping, "damping")
         self.max_dq = _checks.positive(max_dq, "max_dq")
         self.posture_gain = _checks.positive(posture_gain, "posture_gain", allow_zero=True)
@@ -89,4 +90,9 @@ class RobotFollower:
             return StepResult(False, res.position_error, res.rotation_error, False)
         q = res.q
         self.q = q
-        return StepResult(True, res.position_error, res.rotation_error, bool((q <= self._lo).any() or (q >= self._hi).any()))
+        at_limit = False
+        for x, a, b in zip(q.tolist(), self._lo_list, self._hi_list):
+            if x <= a or x >= b:
+                at_limit = True
+                break
+        return StepResult(True, res.position_error, res.rotation_error, at_limit)
