@@ -7,9 +7,13 @@
 - a **ramp-in** of the whole force over ``rise_time`` when the guide switches on (forces never
   step; CHAI3D ramps its forces the same way), and a **fade-out** over ``fall_time`` when the
   user re-couples ("the guiding force disappears as soon as teleoperation resumes");
-- a **rate limit**: the commanded force changes by at most ``max_step`` newtons per tick
-  (``period`` = 1 ms by default) on switch-on/off, target jumps and hand motion; the one
-  exception is a numerical fault, which drops the force to zero at once (below);
+- a **rate limit**: the commanded force changes by at most :attr:`Guide.step_limit` newtons
+  per tick (``period`` = 1 ms by default) on switch-on/off, target jumps and hand motion, where
+  ``step_limit = max(max_step, stiffness · hand_speed · period)``. The second term lets the
+  spring follow a hand moving at up to ``hand_speed``: a rate limit below ``k · v · dt`` makes
+  the force lag the hand, and a lagging spring feeds energy into it (with the omega.3's
+  800 N/m, the simulated hand settled into a ~10 mm, ~3 Hz limit cycle around HIP_new). The
+  one exception is a numerical fault, which drops the force to zero at once (below);
 - a **hard bound**: ``|F| <= min(options.max_force, device_max_force)`` always.
 
 A NaN/infinite sample is a numerical fault: it never becomes a force. The commanded force is
@@ -46,12 +50,13 @@ class GuideOptions:
     tangent_force: float = 0.5  # path guidance: push along the path tangent [N]
     rise_time: float = 0.25  # ramp-in time when the guide switches on [s]
     fall_time: float = 0.1  # fade-out time when the user re-couples [s]
-    max_step: float = 0.02  # rate limit: max |ΔF| per tick [N] (20 N/s at 1 kHz)
+    max_step: float = 0.02  # rate limit: max |ΔF| per tick [N] (20 N/s at 1 kHz), for switching and target jumps
+    hand_speed: float = 0.3  # fastest hand speed the spring must follow [m/s]: step_limit >= stiffness·hand_speed·period
     period: float = 0.001  # servo tick [s]
     velocity_cutoff: float = 50.0  # low-pass cutoff of the velocity estimate [Hz]
 
     def __post_init__(self) -> None:
-        for name in ("stiffness", "damping", "max_force", "tangent_force"):
+        for name in ("stiffness", "damping", "max_force", "tangent_force", "hand_speed"):
             _checks.positive(getattr(self, name), f"GuideOptions.{name}", allow_zero=True)
         for name in ("rise_time", "fall_time", "max_step", "period", "velocity_cutoff"):
             _checks.positive(getattr(self, name), f"GuideOptions.{name}")
@@ -77,6 +82,8 @@ class Guide:
         dev = math.inf if device_max_force is None else _checks.positive(device_max_force, "device_max_force", allow_zero=True)
         #: Hard bound on the commanded force norm [N].
         self.bound = min(options.max_force, dev)
+        #: Largest change of the commanded force per tick [N] (except a fault's drop to zero).
+        self.step_limit = max(options.max_step, options.stiffness * options.hand_speed * options.period)
         self.on = False
         self.mode: Optional[str] = None
         self.gain = 0.0
@@ -132,7 +139,7 @@ class Guide:
             v_h_hip: optional (3,) HIP velocity in ``h`` [m/s]; estimated when omitted.
             p_w_tcp: (3,) TCP in the world [m]; required in path mode.
         Returns:
-            A copy of the commanded force: ``|F| <= bound``, and ``|F - F_prev| <= max_step``
+            A copy of the commanded force: ``|F| <= bound``, and ``|F - F_prev| <= step_limit``
             except on a fault tick, where ``F = 0``.
         """
         o = self.options
@@ -174,8 +181,8 @@ class Guide:
             return self.force.copy()
         delta = raw - self.force
         dn = float(np.linalg.norm(delta))
-        if dn > o.max_step:
-            delta = delta * (o.max_step / dn)
+        if dn > self.step_limit:
+            delta = delta * (self.step_limit / dn)
         self.force = saturate(self.force + delta, self.bound)
         return self.force.copy()
 

@@ -259,14 +259,11 @@ def make_guide(device: DeviceSpec, options: LoopOptions = LoopOptions()) -> Guid
     motion* (``k · v``), the limit makes the force lag the hand, and a lagging spring feeds
     energy into the hand: with a stiff preset (omega.3, k = 800 N/m: 240 N/s at 0.3 m/s) the
     hand settled into a ~10 mm, ~3 Hz limit cycle around HIP_new and never re-coupled. So the
-    step is raised to at least ``k · options.guide_hand_speed · dt``; the ramp-in
-    (``rise_time``) and fade-out still smooth the switching, and the hard bound is unchanged.
+    step is at least ``k · options.guide_hand_speed · dt`` (``GuideOptions.hand_speed``, see
+    :attr:`Guide.step_limit`); the ramp-in (``rise_time``) and fade-out still smooth the
+    switching, and the hard bound is unchanged.
     """
-    base = Guide.from_device(device)
-    if options.guide_hand_speed <= 0.0:
-        return base
-    step = max(base.options.max_step, float(device.stiffness) * options.guide_hand_speed * base.options.period)
-    return Guide.from_device(device, max_step=step)
+    return Guide.from_device(device, hand_speed=options.guide_hand_speed)
 
 
 def _xyzquat(T: pin.SE3) -> np.ndarray:

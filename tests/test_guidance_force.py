@@ -79,6 +79,8 @@ def test_guide_never_exceeds_bound_nor_steps(events, k, b, fmax, max_step, rise,
     rng = np.random.default_rng(seed)
     opts = GuideOptions(stiffness=k, damping=b, max_force=fmax, max_step=max_step, rise_time=rise, fall_time=rise / 2)
     g = Guide(opts, device_max_force=device_max)
+    assert g.step_limit == max(max_step, k * opts.hand_speed * opts.period)  # the stated per-tick bound
+    max_step = g.step_limit
     bound = min(fmax, device_max)
     prev = np.zeros(3)
     p = np.zeros(3)
@@ -137,7 +139,7 @@ def test_device_bound_wins_over_options():
 
 
 def test_nan_gives_zero_force_at_once_then_ramps_back():
-    g = Guide(GuideOptions(stiffness=100.0, max_force=2.0, max_step=0.02, rise_time=0.001, damping=0.0))
+    g = Guide(GuideOptions(stiffness=100.0, max_force=2.0, max_step=0.02, hand_speed=0.0, rise_time=0.001, damping=0.0))
     g.engage(np.array([1.0, 0, 0]))
     for _ in range(200):
         g.update(np.zeros(3))
@@ -184,6 +186,7 @@ def test_path_guide_bounds(seed, toggle):
     path = np.cumsum(rng.normal(0, 0.01, (100, 3)), axis=0)
     opts = GuideOptions(stiffness=float(rng.uniform(0, 3000)), tangent_force=float(rng.uniform(0, 5)), max_force=5.0, max_step=0.05)
     g = Guide(opts, device_max_force=3.3)
+    step = g.step_limit
     R = pin.exp3(rng.normal(size=3))
     g.follow_path(PreparedPath(path, R), R, translation_scale=float(rng.uniform(0.5, 5)))
     prev = np.zeros(3)
@@ -196,7 +199,7 @@ def test_path_guide_bounds(seed, toggle):
         f = g.update(rng.normal(0, 0.05, 3), p_w_tcp=tcp)
         assert np.linalg.norm(f) <= 3.3 + 1e-12
         if np.isfinite(tcp).all():
-            assert np.linalg.norm(f - prev) <= 0.05 + 1e-12
+            assert np.linalg.norm(f - prev) <= step + 1e-12
         else:
             np.testing.assert_array_equal(f, np.zeros(3))  # a fault gives zero force at once
         prev = f
@@ -211,3 +214,25 @@ def test_from_device_uses_the_preset():
     dev = DeviceSpec("phantom", -0.08 * np.ones(3), 0.08 * np.ones(3), max_force=3.3, stiffness=150.0, damping=1.5)
     g = Guide.from_device(dev, max_force=10.0)
     assert g.bound == 3.3 and g.options.stiffness == 150.0 and math.isclose(g.options.damping, 1.5)
+
+
+def test_rate_limit_follows_a_moving_hand():
+    """A stiff spring tracks a hand at hand_speed without lag: its step limit is k·v·dt."""
+    opts = GuideOptions(stiffness=800.0, damping=0.0, max_force=12.0, hand_speed=0.3, rise_time=0.001)
+    g = Guide(opts, device_max_force=12.0)
+    assert g.step_limit == 800.0 * 0.3 * 0.001
+    g.engage(np.zeros(3))
+    for _ in range(5):
+        g.update(np.zeros(3))
+    p = np.zeros(3)
+    for _ in range(20):  # the hand moves at 0.3 m/s: the force follows -k·p exactly
+        p = p + np.array([0.3e-3, 0.0, 0.0])
+        f = g.update(p, v_h_hip=np.zeros(3))
+        np.testing.assert_allclose(f, -800.0 * p, atol=1e-9)
+    lagging = Guide(GuideOptions(stiffness=800.0, damping=0.0, max_force=12.0, hand_speed=0.0, rise_time=0.001), 12.0)
+    lagging.engage(np.zeros(3))
+    for _ in range(5):
+        lagging.update(np.zeros(3))
+    for k in range(1, 21):
+        f = lagging.update(np.array([k * 0.3e-3, 0.0, 0.0]), v_h_hip=np.zeros(3))
+    assert np.linalg.norm(f) < 0.5 * 800.0 * 20 * 0.3e-3  # 20 N/s cannot follow 240 N/s

@@ -192,7 +192,7 @@ def test_stiff_device_hand_settles_at_hip_new(world):
     dev = device_preset("omega3")
     ctx = SimContext(world["scene"], world["seg"].task, device=dev)
     guide = make_guide(dev, LoopOptions())
-    assert guide.options.max_step >= dev.stiffness * LoopOptions().guide_hand_speed * guide.options.period
+    assert guide.step_limit >= dev.stiffness * LoopOptions().guide_hand_speed * guide.options.period
     assert guide.bound == min(dev.max_force, guide.options.max_force)
     r = run_trial(ctx, _operator(ctx, "aided", 9), aided=True, options=LoopOptions(max_time=30.0, record_ticks=True))
     assert r.completed
