@@ -319,7 +319,6 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
     world = ctx.world
     goal = task.points_w[-1]
     q_lo, q_hi = np.asarray(scene.robot.q_lo, dtype=float), np.asarray(scene.robot.q_hi, dtype=float)
-    n = task.n
 
     view = OperatorView(
         t=0.0, coupled=False, p_w_tcp=T0.translation.copy(), T_w_tcp=T0, R_w_cam=scene.cameras[ctx.camera].R_w_cam.copy(),
