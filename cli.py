@@ -29,6 +29,11 @@ console = Console()
 err_console = Console(stderr=True)
 
 
+def _count(n: int, noun: str) -> str:
+    """'1 re-sync', '3 re-syncs'."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def _version_callback(value: bool) -> None:
     if value:
         console.print(f"teleresync {__version__}")
@@ -429,8 +434,8 @@ def demo_cmd(
     best = rep["ranking"][0]
     console.print(
         f"    camera {rep['camera']}, S_t = {rep['scale']:g}: {len(rep['workspaces'])} workspaces, "
-        f"{rep['resyncs']} re-syncs at least; best suggestion: camera {best['camera']}, S_t = {best['scale']:g} "
-        f"({best['resyncs']} re-syncs)"
+        f"{_count(rep['resyncs'], 're-sync')} at least; best suggestion: camera {best['camera']}, "
+        f"S_t = {best['scale']:g} ({_count(best['resyncs'], 're-sync')})"
     )
 
     step(3, f"simulated operators: {trials} × (aided, unaided {' / '.join(UNAIDED)}), 1 kHz loop, IK-following robot")
@@ -439,7 +444,8 @@ def demo_cmd(
         job = bar.add_task("trials", total=trials * (1 + len(UNAIDED)))
         res = run_experiment(sc, planned, trials=trials, seed=seed, strategies=UNAIDED, workers=workers,
                              log_dir=out / "runs", progress=lambda done, total: bar.update(job, completed=done))
-    written.append(("results", res.to_json(out / "results.json") and out / "results.json"))
+    res.to_json(out / "results.json")
+    written.append(("results", out / "results.json"))
     written.append(("run logs", out / "runs"))
     table = Table(title=f"{sc.name}: {trials} simulated operators per condition (mean ± 95% CI)")
     for col in ("condition", "time [s]", "re-syncs", "lower bound", "deviation mean / max [mm]", "collisions", "completed"):
