@@ -73,6 +73,24 @@ def random_queries(world, n, seed):
     return out
 
 
+def hard_queries(world, n, seed):
+    """Like :func:`random_queries` (same sampler, same seed scheme), but keep a pair only if both ends
+    are valid AND its straight joint segment fails the dense re-check, so a planner must plan.
+
+    Returns (queries, pairs drawn, pairs with both ends valid).
+    """
+    rng = np.random.default_rng(seed)
+    out, drawn, valid = [], 0, 0
+    while len(out) < n:
+        qa, qb = rng.uniform(np.maximum(world.robot.q_lo, -np.pi), np.minimum(world.robot.q_hi, np.pi), (2, world.nq))
+        drawn += 1
+        if world.is_valid(qa) and world.is_valid(qb):
+            valid += 1
+            if not dense_recheck(world, np.array([qa, qb])).collision_free:
+                out.append((qa, qb))
+    return out, drawn, valid
+
+
 def stats(t):
     t = np.asarray(t, float)
     ok = t[np.isfinite(t)]
@@ -91,11 +109,13 @@ def valid_solution(world, path, qa, qb) -> bool:
     return dense_recheck(world, path).collision_free
 
 
-def run_pyroboplan(peer_dir: Path, robot, world, queries, time_limit):
+def run_pyroboplan(peer_dir: Path, robot, world, queries, time_limit, geom_model=None):
     """Times of pyroboplan's RRT-Connect on the queries [s] (inf on failure), or None if absent.
 
     pyroboplan's ``plan`` returns ``[]`` (not None) on a timeout; a run counts as solved only if
     its path is non-empty and passes :func:`valid_solution` (same collision model, same dense check).
+    ``geom_model`` is the GeometryModel pyroboplan plans with (default: ``world.geom_model``); the
+    check of its result is always our dense re-check in ``world``.
     """
     if not (peer_dir / "pyroboplan").is_dir():
         return None
@@ -108,13 +128,117 @@ def run_pyroboplan(peer_dir: Path, robot, world, queries, time_limit):
             max_step_size=0.05, rrt_connect=True, bidirectional_rrt=True, max_planning_time=time_limit,
             rng_seed=k, fast_return=True, goal_biasing_probability=0.15,
         )
-        planner = RRTPlanner(robot.model, world.geom_model, opts)
+        planner = RRTPlanner(robot.model, world.geom_model if geom_model is None else geom_model, opts)
         with contextlib.redirect_stdout(io.StringIO()):  # pyroboplan prints
             t = time.perf_counter()
             path = planner.plan(qa, qb)
             dt = time.perf_counter() - t
         times.append(dt if valid_solution(world, path, qa, qb) else float("inf"))
     return times
+
+
+def pyroboplan_style_geom_model(robot, world):
+    """The GeometryModel a pyroboplan user builds, following its own examples
+    (``models/ur5.py: add_ur5_on_base_self_collisions``, ``models/panda.py: add_object_collisions``):
+    the robot's collision model with ``addAllCollisionPairs`` minus the SRDF's pairs, the obstacles
+    added as GeometryObjects on the universe, a pair between EVERY robot geometry and every
+    obstacle, minus the base-link/obstacle pairs in contact (the examples drop base-ground).
+    Returns (geom_model, note) or (None, reason) when it does not apply.
+    """
+    if robot.srdf_path is None:
+        return None, f"{robot.name} has no SRDF, so there is no out-of-the-box self-collision filter"
+    gm = robot.collision_model.copy()
+    gm.removeAllCollisionPairs()
+    gm.addAllCollisionPairs()
+    pin.removeCollisionPairs(robot.model, gm, str(robot.srdf_path), False)
+    n_self = len(gm.collisionPairs)
+    n_robot = gm.ngeoms
+    obs_ids = []
+    for obs, j in zip(world.obstacles, world.obstacle_ids):
+        go = world.geom_model.geometryObjects[j]
+        obs_ids.append(gm.addGeometryObject(pin.GeometryObject(obs.name, 0, 0, go.placement, go.geometry)))
+    for i in range(n_robot):
+        for j in obs_ids:
+            gm.addCollisionPair(pin.CollisionPair(i, j))
+    # drop static (universe-attached) robot geometries touching an obstacle, as the examples do for base-ground
+    gd = gm.createData()
+    data = robot.model.createData()
+    pin.computeCollisions(robot.model, data, gm, gd, pin.neutral(robot.model), False)
+    dropped = []
+    for k in reversed(range(len(gm.collisionPairs))):
+        cp = gm.collisionPairs[k]
+        if cp.first < n_robot and gm.geometryObjects[cp.first].parentJoint == 0 and cp.second in obs_ids and gd.collisionResults[k].isCollision():
+            dropped.append(f"{gm.geometryObjects[cp.first].name}-{gm.geometryObjects[cp.second].name}")
+            gm.removeCollisionPair(cp)
+    note = (f"{n_self} self pairs (addAllCollisionPairs minus {robot.srdf_path.name}) + "
+            f"{len(gm.collisionPairs) - n_self} robot-obstacle pairs (all {n_robot} robot geometries incl. static ones"
+            + (f"; dropped touching {', '.join(dropped)}" if dropped else "") + "), "
+            f"checked by pyroboplan's check_collisions_at_state (pin.computeCollisions over the pair list); "
+            f"our world: {world.n_self_pairs} self + {len(world.geom_model.collisionPairs) - world.n_self_pairs} pairs, coal broadphase for OMPL")
+    return gm, note
+
+
+def run_ompl(world, queries, planner, time_limit):
+    """OMPL on each query: (runs [(planning+simplify time s or inf, joint length rad)], planning-only times s or inf)."""
+    runs, raw = [], []
+    for k, (qa, qb) in enumerate(queries):
+        try:
+            r = plan_query(world, qa, qb, planner=planner, seed=k, time_limit=time_limit)
+            ok = valid_solution(world, r.path, qa, qb)
+        except PlanningError:
+            ok = False
+        if ok:
+            runs.append((r.planning_time_s + r.simplify_time_s, float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum())))
+            raw.append(r.planning_time_s)
+        else:
+            runs.append((float("inf"), float("nan")))
+            raw.append(float("inf"))
+    return runs, raw
+
+
+def _ms(x):
+    return f"{x * 1e3:.1f} ms" if np.isfinite(x) else "n/a"
+
+
+def _ratio(a, b):
+    return f"{a / b:.1f}x" if np.isfinite(a) and np.isfinite(b) and b > 0 else "n/a"
+
+
+def report_peer(label, queries, time_limit, ompl_total, ompl_raw, peers):
+    """Print success counts, medians and p90s, (a) over all queries with a failure counted as the time
+    limit and (b) over the queries both sides solved, and the ratios of medians (pyroboplan / OMPL).
+    ``peers``: [(name, times or None, note)]."""
+    n = len(queries)
+    print(f"{label}: {n} queries, time limit {time_limit} s, successes checked by our dense re-check")
+    sides = [("OMPL RRTConnect (plan + simplify)", ompl_total), ("OMPL RRTConnect (planning only)", ompl_raw)]
+    for name, t in sides:
+        t = np.asarray(t, float)
+        cap = np.where(np.isfinite(t), t, time_limit)
+        sm, sp, sn = stats(t)
+        print(f"  {name:42s}: {sn:2d}/{n} solved | all queries (failure = {time_limit} s): median {_ms(np.median(cap))}, "
+              f"p90 {_ms(np.percentile(cap, 90))} | solved only: median {_ms(sm)}, p90 {_ms(sp)}")
+    for pname, peer, note in peers:
+        if peer is None:
+            print(f"  {pname}: skipped ({note})")
+            continue
+        if note:
+            print(f"  {pname} model: {note}")
+        t = np.asarray(peer, float)
+        cap = np.where(np.isfinite(t), t, time_limit)
+        sm, sp, sn = stats(t)
+        print(f"  {pname:42s}: {sn:2d}/{n} solved | all queries (failure = {time_limit} s): median {_ms(np.median(cap))}, "
+              f"p90 {_ms(np.percentile(cap, 90))} | solved only: median {_ms(sm)}, p90 {_ms(sp)}")
+        for oname, o in sides:
+            o = np.asarray(o, float)
+            ocap = np.where(np.isfinite(o), o, time_limit)
+            both = np.isfinite(t) & np.isfinite(o)
+            if both.any():
+                bp, bo = float(np.median(t[both])), float(np.median(o[both]))
+                bstr = f"median {_ms(bp)} vs {_ms(bo)} -> {_ratio(bp, bo)}"
+            else:
+                bstr = "none"
+            print(f"    ratio of medians {pname} / {oname}: all queries (failure = {time_limit} s) "
+                  f"{_ratio(float(np.median(cap)), float(np.median(ocap)))}; on the {int(both.sum())} queries both solved: {bstr}")
 
 
 def write_log(path: Path, experiment: str, setup: str, time_limit: float, results: dict, total: float, seed: int):
@@ -178,21 +302,20 @@ def main() -> None:
     n_straight = sum(dense_recheck(w5, np.array([qa, qb])).collision_free for qa, qb in queries)
     single, single_raw = {}, {}
     for name in planners:
-        runs, raw = [], []
-        for k, (qa, qb) in enumerate(queries):
-            try:
-                r = plan_query(w5, qa, qb, planner=name, seed=k, time_limit=args.time_limit)
-                ok = valid_solution(w5, r.path, qa, qb)
-            except PlanningError:
-                ok = False
-            if ok:
-                runs.append((r.planning_time_s + r.simplify_time_s, float(np.linalg.norm(np.diff(r.path, axis=0), axis=1).sum())))
-                raw.append(r.planning_time_s)
-            else:
-                runs.append((float("inf"), float("nan")))
-                raw.append(float("inf"))
-        single[name], single_raw[name] = runs, raw
+        single[name], single_raw[name] = run_ompl(w5, queries, name, args.time_limit)
     peer = run_pyroboplan(args.peer_dir, robot, w5, queries, args.time_limit)
+    # 3. hard sets: valid start/goal whose straight joint segment is in collision (reject-sampled)
+    hard5, drawn5, valid5 = hard_queries(w5, args.seeds, seed=0)
+    h5_total, h5_raw = run_ompl(w5, hard5, "RRTConnect", args.time_limit)
+    h5_peer = run_pyroboplan(args.peer_dir, robot, w5, hard5, args.time_limit)
+    oob_gm, oob_note = pyroboplan_style_geom_model(robot, w5)
+    h5_oob = run_pyroboplan(args.peer_dir, robot, w5, hard5, args.time_limit, geom_model=oob_gm) if oob_gm is not None else None
+    hard10, drawn10, valid10 = hard_queries(world, args.seeds, seed=0)
+    h10_total, h10_raw = run_ompl(world, hard10, "RRTConnect", args.time_limit)
+    try:
+        h10_peer, h10_err = run_pyroboplan(args.peer_dir, scene.robot, world, hard10, args.time_limit), ""
+    except Exception as exc:  # pyroboplan rejecting the UR10 model is reported, not hidden
+        h10_peer, h10_err = None, f"pyroboplan raised {type(exc).__name__}: {exc}"
     total = time.perf_counter() - t_all
 
     print(f"{args.seeds} seeds, time limit {args.time_limit} s per segment/query, collision backend coal")
@@ -215,12 +338,31 @@ def main() -> None:
         both = [k for k in range(len(queries)) if np.isfinite(peer[k]) and np.isfinite(single[ref][k][0])]
         cm_peer = float(np.median([peer[k] for k in both])) if both else float("nan")
         cm_ompl = float(np.median([single_raw[ref][k] for k in both])) if both else float("nan")
-        print(f"same {len(queries)} UR5 queries, same collision model (coal GeometryModel), successes checked by our dense re-check "
+        print(f"random queries ({n_straight}/{len(queries)} straight-line solvable): "
+              f"same {len(queries)} UR5 queries, same collision model (coal GeometryModel), successes checked by our dense re-check "
               f"({n_straight} of the queries have a collision-free straight joint segment):")
         print(f"  pyroboplan RRT-Connect: {pn}/{len(queries)} solved, median {pm * 1e3:.1f} ms, p90 {pp * 1e3:.1f} ms (no simplification)")
         print(f"  OMPL {ref}: {on}/{len(queries)} solved, median {om * 1e3:.1f} ms with simplification, {rm * 1e3:.1f} ms planning only")
         print(f"  ratio of medians (pyroboplan / OMPL): {pm / om:.1f}x incl. simplification, {pm / rm:.1f}x planning only; "
               f"on the {len(both)} queries both solved: {cm_peer / cm_ompl:.1f}x planning only")
+    absent = f"not found in {args.peer_dir}"
+    print()
+    report_peer(
+        f"hard UR5 queries (straight joint segment in collision; {drawn5} pairs drawn from seed 0, {valid5} with valid ends, "
+        f"first {len(hard5)} with a colliding straight segment kept)",
+        hard5, args.time_limit, [t for t, _ in h5_total], h5_raw,
+        [("pyroboplan RRT-Connect (our GeometryModel)", h5_peer, "" if h5_peer is not None else absent),
+         ("pyroboplan RRT-Connect (out of the box)", h5_oob, oob_note if h5_oob is not None else (absent if oob_gm is not None else oob_note))],
+    )
+    print()
+    report_peer(
+        f"hard UR10 pick_place queries (straight joint segment in collision; {drawn10} pairs drawn from seed 0, {valid10} with valid ends, "
+        f"first {len(hard10)} kept)",
+        hard10, args.time_limit, [t for t, _ in h10_total], h10_raw,
+        [("pyroboplan RRT-Connect (our GeometryModel)", h10_peer, h10_err or ("" if h10_peer is not None else absent))],
+    )
+    print("  (pyroboplan out of the box on UR10: skipped: example-robot-data ships no UR10 SRDF, so a user would have "
+          "addAllCollisionPairs with no filter; see CONVENTIONS.md)")
 
     setup = f"teleresync planning benchmark: pick_place task (UR10) and {len(queries)} random UR5 queries; seeds 0..{args.seeds - 1}"
     log_task = args.out / "pick_place_task.log"
