@@ -9,6 +9,7 @@ or non-finite gains) and wrong shapes, which are programming errors. The statefu
 
 from __future__ import annotations
 
+import math
 from typing import Union
 
 import numpy as np
@@ -27,7 +28,7 @@ def _vec3(value: object, field: str) -> np.ndarray:
 
 def saturate(f: np.ndarray, max_force: float) -> np.ndarray:
     """Scale (3,) ``f`` [N] down to norm ``max_force`` [N] if above, keeping its direction."""
-    n = float(np.linalg.norm(f))
+    n = math.sqrt(float(f @ f))
     if n > max_force:
         return f * (max_force / n) if n > 0 else np.zeros(3)
     return f

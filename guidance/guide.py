@@ -40,6 +40,12 @@ from teleresync.guidance.prepared import PreparedPath
 log = logging.getLogger(__name__)
 
 
+def _finite(v: np.ndarray) -> bool:
+    """All three entries finite (plain floats: ~5x cheaper than ``np.isfinite(v).all()`` per tick)."""
+    x, y, z = v.tolist()
+    return math.isfinite(x) and math.isfinite(y) and math.isfinite(z)
+
+
 @dataclass(frozen=True)
 class GuideOptions:
     """Gains and safety limits of the haptic guide."""
@@ -153,8 +159,7 @@ class Guide:
         else:
             self.gain = max(0.0, self.gain - o.period / o.fall_time)
 
-        ok = bool(np.all(np.isfinite(p))) and (v_in is None or bool(np.all(np.isfinite(v_in))))
-        ok = ok and (tcp is None or bool(np.all(np.isfinite(tcp))))
+        ok = _finite(p) and (v_in is None or _finite(v_in)) and (tcp is None or _finite(tcp))
         if ok:
             if self._in_fault:
                 log.info("guide: samples finite again after a fault")
@@ -180,7 +185,7 @@ class Guide:
             self.force = np.zeros(3)
             return self.force.copy()
         delta = raw - self.force
-        dn = float(np.linalg.norm(delta))
+        dn = math.sqrt(float(delta @ delta))
         if dn > self.step_limit:
             delta = delta * (self.step_limit / dn)
         self.force = saturate(self.force + delta, self.bound)
