@@ -16,6 +16,7 @@ ROTATION_TOL = 1e-6
 
 def _short(value: object) -> str:
     text = np.array2string(np.asarray(value), precision=4, threshold=12) if _is_arraylike(value) else repr(value)
+    text = " ".join(text.split())  # one line: array2string wraps and breaks rows
     return text if len(text) <= 120 else text[:117] + "..."
 
 

@@ -26,25 +26,55 @@ def _folder(path: Path, field: str) -> Path:
     return folder
 
 
+def check_output_file(path: PathLike, *, field: str = "output") -> Path:
+    """Check that ``path`` can be written as a file: its folder exists and it is not a folder.
+
+    Call it before slow work so that a bad output path fails at once, not after the run.
+
+    Raises:
+        InputError: naming ``field``, the path and what is allowed.
+    """
+    path = Path(path)
+    _folder(path, field)
+    if path.is_dir():
+        raise InputError(f"{field}: {str(path)!r} is a folder; allowed: a file name in an existing folder")
+    return path
+
+
+def check_output_folder(path: PathLike, *, field: str = "output") -> Path:
+    """Check that ``path`` is an existing folder or can be created (it is not a file)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{field}: {str(path)!r} exists and is not a folder; allowed: a folder (created if missing)")
+    return path
+
+
 @contextmanager
 def atomic_path(path: PathLike, *, field: str = "output", suffix: str = ".tmp") -> Iterator[Path]:
     """Yield a temporary path next to ``path``; on success rename it to ``path``, else delete it.
 
     Args:
-        path: the final file name. Its folder must exist (``InputError`` naming ``field`` otherwise).
+        path: the final file name. Its folder must exist and it must not be a folder
+            (``InputError`` naming ``field`` otherwise).
         field: the option or argument name used in the error message.
         suffix: suffix of the temporary file (some writers, e.g. matplotlib, pick the format by it).
     """
-    path = Path(path)
+    path = check_output_file(path, field=field)
     folder = _folder(path, field)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=folder)
+    except OSError as exc:
+        raise InputError(f"{field}: cannot write in folder {str(folder)!r}: {exc.strerror or exc}") from exc
     os.close(fd)
     try:
         yield Path(tmp)
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual permissions
-        os.replace(tmp, path)
+        try:
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise InputError(f"{field}: cannot write {str(path)!r}: {exc.strerror or exc}") from exc
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)

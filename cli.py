@@ -82,9 +82,11 @@ def plan_cmd(
     """Plan the scene's task with OMPL, re-check it densely and write path.json."""
     from rich.table import Table
 
+    from teleresync._io import check_output_file
     from teleresync.planner import plan_task
     from teleresync.scenes import load_scene
 
+    check_output_file(out, field="--out")
     s = load_scene(scene)
     path = plan_task(
         s, planner=planner, time_limit=time_limit, seed=seed, max_step=max_step, max_angle=max_angle, backend=backend
@@ -128,6 +130,10 @@ def resync_cmd(
     from teleresync.planner import load_path, plan_task
     from teleresync.scenes import load_scene
 
+    if json_out is not None:
+        from teleresync._io import check_output_file
+
+        check_output_file(json_out, field="--json")
     sc = load_scene(scene)
     cand = None
     if scales is not None:
@@ -136,7 +142,7 @@ def resync_cmd(
         except ValueError as exc:
             raise InputError(f"--scales: expected comma-separated numbers, got {scales!r}") from exc
     if path is not None:
-        planned = load_path(path)
+        planned = load_path(path, scene=sc)
     else:
         with console.status("planning the task (no --path given)..."):
             planned = plan_task(sc, seed=seed)
@@ -201,15 +207,21 @@ def simulate_cmd(
     strategies = UNAIDED if strategy == "all" else (strategy,)
     if trials < 1:
         raise InputError(f"--trials: got {trials}; allowed: an integer >= 1")
-    for opt, p in (("--json", json_out), ("--plot", plot)):
-        if p is not None and not (Path(p).parent if str(Path(p).parent) else Path(".")).is_dir():
-            raise InputError(f"{opt}: folder {str(Path(p).parent)!r} does not exist")
+    from teleresync._io import check_output_file, check_output_folder
+    from teleresync.sim.plot import check_plot_path
+
+    if json_out is not None:
+        check_output_file(json_out, field="--json")
+    if plot is not None:
+        check_plot_path(plot, field="--plot")
+    if logs is not None:
+        check_output_folder(logs, field="--logs")
     from teleresync.sim.loop import LoopOptions
 
     loop_options = LoopOptions(aid_margin=aid_margin)
     sc = load_scene(scene)
     if path is not None:
-        planned = load_path(path)
+        planned = load_path(path, scene=sc)
     else:
         with console.status(f"planning {sc.name} (seed {seed})..."):
             planned = plan_task(sc, seed=seed)
@@ -294,12 +306,10 @@ def _scene_and_path(scene: str, path: Optional[Path], seed: int):
     """Load the scene and its path (plan with ``seed`` when no path file is given); check they match."""
     from teleresync.planner import load_path, plan_task
     from teleresync.scenes import load_scene
-    from teleresync.viz import check_path_for_scene
 
     sc = load_scene(scene)
     if path is not None:
-        planned = load_path(path)
-        check_path_for_scene(sc, planned, where=str(path))
+        planned = load_path(path, scene=sc)
     else:
         with console.status(f"planning {sc.name} (seed {seed}; give --path to reuse a plan)..."):
             planned = plan_task(sc, seed=seed, time_limit=1.0)
@@ -324,6 +334,10 @@ def view_cmd(
 
     if html is None:
         check_port(port)
+    else:
+        from teleresync._io import check_output_file
+
+        check_output_file(html, field="--html")
     sc, planned = _scene_and_path(scene, path, seed)
     if camera is not None:
         from teleresync._checks import one_of
@@ -363,8 +377,10 @@ def figures_cmd(
     """Draw the paper's Figs. 3-7 (and the simulate results) from real computation, as PNGs."""
     from rich.table import Table
 
+    from teleresync._io import check_output_folder
     from teleresync.viz.figures import all_figures
 
+    check_output_folder(out, field="--out")
     sc, planned = _scene_and_path(scene, path, seed)
     metas = all_figures(sc, planned, out, results=results)
     t = Table(title=f"figures of {sc.name} in {out}")
@@ -405,12 +421,16 @@ def demo_cmd(
     from teleresync.viz.runlog import load_run
     from teleresync.viz.server import check_port, serve
 
+    from teleresync._io import check_output_folder
+    from teleresync.sim.experiment import check_experiment_args
+
     if trials < 1:
         raise InputError(f"--trials: got {trials}; allowed: an integer >= 1")
+    check_experiment_args(trials=trials, seed=seed, workers=workers)
     if view:
         check_port(port)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out: {str(out)!r} exists and is not a folder")
+    check_output_folder(out, field="--out")
+    sc = load_scene(scene)  # validate every input before the output folder is made
     out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     written: list[tuple[str, Path]] = []
@@ -418,7 +438,6 @@ def demo_cmd(
     def step(n: int, text: str) -> None:
         console.print(f"[bold cyan]{n}/5[/] {text}  [dim]({time.perf_counter() - t_start:.1f} s)[/]")
 
-    sc = load_scene(scene)
     step(1, f"planning {sc.name}: {sc.robot.name}, {len(sc.waypoints)} waypoints, OMPL RRTConnect, seed {seed}")
     with console.status("planning..."):
         planned = plan_task(sc, seed=seed)

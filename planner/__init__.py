@@ -8,7 +8,7 @@ from teleresync.planner.collision import BACKENDS, DEFAULT_BACKEND, Clearance, C
 from teleresync.planner.ik import IKStepResult, ik_step, solve_ik
 from teleresync.planner.ompl_plan import DEFAULT_PLANNER, PLANNERS, QueryResult, plan_query
 from teleresync.planner.task import DenseCheck, dense_recheck, plan_task, resolve_waypoints
-from teleresync.planner.tcp_path import PlannedPath, Segment, densify, load_path, path_from_dict
+from teleresync.planner.tcp_path import PlannedPath, Segment, check_path_for_scene, densify, load_path, path_from_dict
 
 __all__ = [
     "BACKENDS",
@@ -25,6 +25,7 @@ __all__ = [
     "dense_recheck",
     "densify",
     "ik_step",
+    "check_path_for_scene",
     "load_path",
     "make_collision_world",
     "path_from_dict",

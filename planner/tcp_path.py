@@ -213,9 +213,7 @@ class PlannedPath:
 
     def save(self, path: str | os.PathLike) -> Path:
         """Write ``path.json`` atomically (temp file in the same folder, then ``os.replace``)."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        return write_text_atomic(path, json.dumps(self.to_dict()) + "\n", field="--out")
+        return write_text_atomic(Path(path), json.dumps(self.to_dict()) + "\n", field="--out")
 
 
 def _key(d: dict, key: str, where: str):
@@ -326,10 +324,36 @@ def path_from_dict(d: dict, where: str = "path.json") -> PlannedPath:
     )
 
 
-def load_path(path: str | os.PathLike) -> PlannedPath:
+def check_path_for_scene(scene, path: PlannedPath, where: str = "path") -> None:
+    """Raise ``InputError`` unless ``path`` was planned for ``scene``'s robot (name, TCP frame, nq).
+
+    Args:
+        scene: a :class:`teleresync.scenes.Scene`.
+        path: a planned path (e.g. from :func:`load_path`).
+        where: names the path in the message (a file name or option).
+    """
+    robot = scene.robot
+    if path.robot != robot.name:
+        raise InputError(f"{where}: planned for robot {path.robot!r}, but scene {scene.name!r} has robot {robot.name!r}; plan it for this scene")
+    if path.tcp_frame != robot.tcp_frame:
+        raise InputError(f"{where}: TCP frame {path.tcp_frame!r} differs from scene {scene.name!r}'s {robot.tcp_frame!r}")
+    nq = np.asarray(path.joint_path).shape[1]
+    if nq != robot.model.nq:
+        raise InputError(f"{where}: joint_path has {nq} joints per configuration, scene {scene.name!r}'s robot has nq = {robot.model.nq}")
+
+
+def load_path(path: str | os.PathLike, scene=None) -> PlannedPath:
     """Read and validate a ``path.json`` file.
 
+    Args:
+        path: the file.
+        scene: if given, the path must belong to this scene's robot (:func:`check_path_for_scene`).
+
     Raises:
-        InputError: missing file, invalid JSON, or a missing/malformed key (named in the message).
+        InputError: missing file, invalid JSON, a missing/malformed key (named in the message),
+            or a path planned for another robot than ``scene``'s.
     """
-    return path_from_dict(read_json(path, "path file"), where=str(path))
+    planned = path_from_dict(read_json(path, "path file"), where=str(path))
+    if scene is not None:
+        check_path_for_scene(scene, planned, where=str(path))
+    return planned

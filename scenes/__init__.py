@@ -51,7 +51,19 @@ def _read_yaml(text: str, where: str):
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise InputError(f"scene {where}: not valid YAML: {exc}") from exc
+        mark = getattr(exc, "problem_mark", None)
+        at = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        what = " ".join(str(getattr(exc, "problem", None) or exc).split())
+        raise InputError(f"scene {where}: not valid YAML ({what}{at})") from exc
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise InputError(f"scene {str(path)!r}: not a UTF-8 text file (byte {exc.start}); expected a YAML scene file") from exc
+    except OSError as exc:
+        raise InputError(f"scene: cannot read {str(path)!r}: {exc.strerror or exc}") from exc
 
 
 def load_scene(name_or_path: str | Path, *, acm_samples: Optional[int] = None) -> Scene:
@@ -70,6 +82,7 @@ def load_scene(name_or_path: str | Path, *, acm_samples: Optional[int] = None) -
     """
     text = str(name_or_path)
     looks_like_path = isinstance(name_or_path, Path) or text.endswith((".yaml", ".yml")) or "/" in text or "\\" in text
+    looks_like_path = looks_like_path or (text not in builtin_scenes() and Path(text).exists())
     if not looks_like_path:
         if text not in builtin_scenes():
             raise UnknownNameError("scene", text, builtin_scenes())
@@ -78,7 +91,9 @@ def load_scene(name_or_path: str | Path, *, acm_samples: Optional[int] = None) -
         base_dir = Path(str(_builtin_dir()))
         return parse_scene(data, base_dir=base_dir, source=text, acm_samples=acm_samples)
     path = Path(name_or_path).expanduser()
+    if path.is_dir():
+        raise InputError(f"scene: {str(path)!r} is a folder; give a YAML file or a built-in name ({', '.join(builtin_scenes())})")
     if not path.is_file():
         raise InputError(f"scene: file {str(path)!r} does not exist; give a YAML path or a built-in name ({', '.join(builtin_scenes())})")
-    data = _read_yaml(path.read_text(encoding="utf-8"), str(path))
+    data = _read_yaml(_read_text(path), str(path))
     return parse_scene(data, base_dir=path.resolve().parent, source=str(path), acm_samples=acm_samples)

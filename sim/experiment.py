@@ -33,7 +33,8 @@ from teleresync import _checks
 from teleresync.errors import InputError
 from teleresync.scenes import device_preset, device_presets, load_scene
 from teleresync.scenes.model import DeviceSpec, Scene
-from teleresync._io import write_text_atomic
+from teleresync._io import check_output_folder, write_text_atomic
+from teleresync.planner.tcp_path import check_path_for_scene
 from teleresync.sim.loop import LoopOptions, SimContext, run_trial
 from teleresync.sim.operator import STRATEGIES, UNAIDED, OperatorRanges, SimulatedOperator
 from teleresync.sim.task import SimTask
@@ -286,6 +287,20 @@ def write_task(task: SimTask, path: Union[str, os.PathLike]) -> Path:
     return write_text_atomic(path, json.dumps(doc))
 
 
+def check_experiment_args(*, trials: int = 1, seed: int = 0, workers: Optional[int] = None) -> None:
+    """Validate :func:`run_experiment`'s counts before any work (callers may check early).
+
+    Raises:
+        InputError: ``trials`` < 1, ``seed`` < 0 or ``workers`` < 1 (or not integers).
+    """
+    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
+        raise InputError(f"trials: got {trials!r}; allowed: an integer >= 1")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    if workers is not None and (isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1):
+        raise InputError(f"workers: got {workers!r}; allowed: an integer >= 1")
+
+
 def run_experiment(
     scene: Union[str, Scene],
     path,
@@ -312,7 +327,8 @@ def run_experiment(
         strategies: unaided strategies to run, a subset of ("centre", "opposite").
         workers: processes (default: the available cores); 1 runs in this process.
         progress: called as ``progress(done, total)`` after each run.
-        log_dir: folder for one JSON log per run (docs/run-log.md) plus ``task.json``.
+        log_dir: folder for one JSON log per run (docs/run-log.md) plus ``task.json``; created
+            if missing (``InputError`` if it is a file).
         ranges: operator parameter ranges. options: loop options.
         device: a device preset name or DeviceSpec overriding the scene's.
         translation_scale, camera: overrides of the scene's S_t and active camera.
@@ -322,10 +338,7 @@ def run_experiment(
     import time
 
     ref, sc_obj = _scene_ref(scene)
-    if isinstance(trials, bool) or not isinstance(trials, (int, np.integer)) or trials < 1:
-        raise InputError(f"trials: got {trials!r}; allowed: an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise InputError(f"seed: got {seed!r}; allowed: an integer >= 0")
+    check_experiment_args(trials=trials, seed=seed, workers=workers)
     strategies = tuple(strategies)
     for s in strategies:
         _checks.one_of(s, "strategy", UNAIDED)
@@ -333,12 +346,14 @@ def run_experiment(
         raise InputError("strategies: expected at least one of centre, opposite, got none")
     if workers is None:
         workers = max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1))
-    if isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1:
-        raise InputError(f"workers: got {workers!r}; allowed: an integer >= 1")
     if not isinstance(ranges, OperatorRanges):
         raise InputError(f"ranges: expected OperatorRanges, got {type(ranges).__name__}")
+    if log_dir is not None:
+        check_output_folder(log_dir, field="log_dir")
     dev = device_preset(device) if isinstance(device, str) else device
     sc = sc_obj if sc_obj is not None else load_scene(ref)
+    if not isinstance(path, SimTask):
+        check_path_for_scene(sc, path)
     task = path if isinstance(path, SimTask) else SimTask.from_path(ref, path)
     ctx_kwargs = _context_kwargs(dev, translation_scale, camera)
     parent_ctx = SimContext(sc, task, **ctx_kwargs)

@@ -6,7 +6,25 @@ import os
 from pathlib import Path
 from typing import Union
 
-from teleresync._io import atomic_path
+from teleresync._io import atomic_path, check_output_file
+from teleresync.errors import InputError
+
+
+#: Image formats ``plot_experiment`` writes (by the file suffix).
+PLOT_FORMATS = ("pdf", "png", "svg")
+
+
+def check_plot_path(path: Union[str, os.PathLike], field: str = "--plot") -> Path:
+    """Check that ``path`` is a writable file name with a suffix in :data:`PLOT_FORMATS`.
+
+    Raises:
+        InputError: the folder does not exist, ``path`` is a folder, or the suffix is not allowed.
+    """
+    path = check_output_file(path, field=field)
+    fmt = path.suffix[1:].lower()
+    if fmt not in PLOT_FORMATS:
+        raise InputError(f"{field}: unsupported image format {path.suffix or '(no suffix)'!r} in {str(path)!r}; allowed suffixes: {', '.join('.' + f for f in PLOT_FORMATS)}")
+    return path
 
 
 def plot_experiment(result, path: Union[str, os.PathLike]) -> Path:
@@ -16,15 +34,16 @@ def plot_experiment(result, path: Union[str, os.PathLike]) -> Path:
     folder, then rename); the format follows the suffix (``.png``, ``.pdf``, ``.svg``).
 
     Raises:
-        InputError: the folder of ``path`` does not exist (named as ``--plot``).
+        InputError: the folder of ``path`` does not exist, ``path`` is a folder, or its suffix
+            is not one of :data:`PLOT_FORMATS` (named as ``--plot``).
     """
+    path = check_plot_path(path)
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    path = Path(path)
-    with atomic_path(path, field="--plot", suffix=path.suffix or ".png") as tmp:
+    with atomic_path(path, field="--plot", suffix=path.suffix) as tmp:
         s = result.summary()
         labels = ["aided" if c == "aided" else f"unaided\n({c})" for c in result.conditions]
         colors = ["#2a9d8f" if c == "aided" else "#e76f51" for c in result.conditions]

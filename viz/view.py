@@ -15,24 +15,12 @@ import numpy as np
 from teleresync import _checks
 from teleresync.errors import InputError
 from teleresync.guidance import cover_path
-from teleresync.planner.tcp_path import PlannedPath
+from teleresync.planner.tcp_path import PlannedPath, check_path_for_scene
 from teleresync.scenes.model import Scene
 from teleresync.viz import scene_view as sv
 from teleresync.viz.recorder import SceneRecorder, recording_visualizer
 
 log = logging.getLogger(__name__)
-
-
-def check_path_for_scene(scene: Scene, path: PlannedPath, where: str = "path") -> None:
-    """Raise ``InputError`` unless ``path`` was planned for this scene's robot (name, TCP frame, nq)."""
-    robot = scene.robot
-    if path.robot != robot.name:
-        raise InputError(f"{where}: planned for robot {path.robot!r}, but scene {scene.name!r} has robot {robot.name!r}; plan it for this scene")
-    if path.tcp_frame != robot.tcp_frame:
-        raise InputError(f"{where}: TCP frame {path.tcp_frame!r} differs from scene {scene.name!r}'s {robot.tcp_frame!r}")
-    nq = np.asarray(path.joint_path).shape[1]
-    if nq != robot.model.nq:
-        raise InputError(f"{where}: joint_path has {nq} joints per configuration, scene {scene.name!r}'s robot has nq = {robot.model.nq}")
 
 
 def build_view(

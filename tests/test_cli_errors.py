@@ -1,0 +1,132 @@
+"""Bad input through every subcommand: one line on stderr, exit status 2, no traceback, no file left.
+
+Each case is checked cheaply (bad input is rejected before planning or simulating). The
+library functions that do the validation are tested directly too, so the CLI never needs a
+try/except of its own.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+pytest.importorskip("teleresync.scenes")
+pytest.importorskip("teleresync.planner")
+
+from teleresync._io import check_output_file, check_output_folder, write_text_atomic  # noqa: E402
+from teleresync.cli import main  # noqa: E402
+from teleresync.errors import InputError  # noqa: E402
+from teleresync.planner import load_path, plan_task  # noqa: E402
+from teleresync.scenes import load_scene  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """A good pick_place path.json, the same path relabelled for Panda, and bad scene files."""
+    d = tmp_path_factory.mktemp("bad")
+    good = d / "path.json"
+    plan_task(load_scene("pick_place"), seed=0, time_limit=1.0).save(good)
+    doc = json.loads(good.read_text())
+    (d / "panda.json").write_text(json.dumps({**doc, "robot": "panda"}))
+    (d / "short_q.json").write_text(json.dumps({**doc, "joint_path": [q[:3] for q in doc["joint_path"]]}))
+    bad_tcp = [[float("nan")] * 7] + doc["tcp_path"][1:]
+    (d / "nan_tcp.json").write_text(json.dumps({**doc, "tcp_path": bad_tcp}))
+    (d / "bad.yaml").write_text("a: [1,\n  b: }")
+    (d / "binary.yaml").write_bytes(bytes(range(128, 256)))
+    (d / "a_folder").mkdir()
+    return d
+
+
+def _run(argv, capsys):
+    rc = main([str(a) for a in argv])
+    err = capsys.readouterr().err
+    return rc, err
+
+
+CASES = [
+    # (id, argv with {d} for the files folder, words the one-line message must contain)
+    ("plan-out-is-folder", ["plan", "--scene", "pick_place", "--out", "{d}/a_folder"], ["--out", "is a folder"]),
+    ("plan-out-no-folder", ["plan", "--scene", "pick_place", "--out", "{d}/nowhere/p.json"], ["--out", "does not exist"]),
+    ("plan-yaml-error", ["plan", "--scene", "{d}/bad.yaml", "--out", "{d}/o.json"], ["not valid YAML", "line 2"]),
+    ("plan-binary-yaml", ["plan", "--scene", "{d}/binary.yaml", "--out", "{d}/o.json"], ["UTF-8"]),
+    ("plan-scene-is-folder", ["plan", "--scene", "{d}/a_folder", "--out", "{d}/o.json"], ["is a folder"]),
+    ("resync-other-robot", ["resync", "--path", "{d}/panda.json"], ["panda", "ur10"]),
+    ("resync-wrong-nq", ["resync", "--path", "{d}/short_q.json"], ["3 joints", "nq = 6"]),
+    ("resync-nan-tcp", ["resync", "--path", "{d}/nan_tcp.json"], ["tcp_path", "finite"]),
+    ("resync-json-is-folder", ["resync", "--path", "{d}/path.json", "--json", "{d}/a_folder"], ["--json", "is a folder"]),
+    ("simulate-other-robot", ["simulate", "--path", "{d}/panda.json", "--trials", "1"], ["panda", "ur10"]),
+    ("simulate-json-is-folder", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--json", "{d}/a_folder"], ["--json", "is a folder"]),
+    ("simulate-plot-is-folder", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--plot", "{d}/a_folder"], ["--plot", "is a folder"]),
+    ("simulate-plot-format", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--plot", "{d}/x.foo"], ["--plot", ".foo", ".png"]),
+    ("simulate-logs-is-file", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--logs", "{d}/path.json"], ["--logs", "not a folder"]),
+    ("view-html-is-folder", ["view", "--path", "{d}/path.json", "--html", "{d}/a_folder"], ["--html", "is a folder"]),
+    ("figures-out-is-file", ["figures", "--path", "{d}/path.json", "--out", "{d}/path.json"], ["--out", "not a folder"]),
+    ("demo-bad-seed", ["demo", "--out", "{d}/demo1", "--seed", "-1", "--trials", "1"], ["seed", "-1"]),
+    ("demo-bad-workers", ["demo", "--out", "{d}/demo2", "--workers", "0", "--trials", "1"], ["workers", "0"]),
+    ("demo-unknown-scene", ["demo", "--out", "{d}/demo3", "--scene", "nosuch", "--trials", "1"], ["nosuch", "pick_place"]),
+]
+
+
+@pytest.mark.parametrize("argv, words", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+def test_bad_input_is_one_line_status_2_and_leaves_nothing(files, capsys, argv, words):
+    before = sorted(p.name for p in files.rglob("*"))
+    rc, err = _run([a.format(d=files) for a in argv], capsys)
+    assert rc == 2, err
+    assert err.count("\n") == 1 and err.startswith("error: "), err
+    assert "Traceback" not in err
+    for w in words:
+        assert w in err, (w, err)
+    assert sorted(p.name for p in files.rglob("*")) == before  # no partial file, no empty folder
+
+
+def test_atomic_write_refuses_a_folder_and_leaves_no_temp_file(tmp_path):
+    (tmp_path / "out").mkdir()
+    with pytest.raises(InputError, match="'.*out' is a folder"):
+        write_text_atomic(tmp_path / "out", "x", field="--out")
+    assert [p.name for p in tmp_path.iterdir()] == ["out"]
+    with pytest.raises(InputError, match="--json: folder"):
+        check_output_file(tmp_path / "missing" / "x.json", field="--json")
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(InputError, match="--logs: .* not a folder"):
+        check_output_folder(tmp_path / "f", field="--logs")
+
+
+def test_load_path_checks_the_scene_robot(files):
+    scene = load_scene("pick_place")
+    assert len(load_path(files / "path.json", scene=scene)) > 0
+    with pytest.raises(InputError, match="planned for robot 'panda'"):
+        load_path(files / "panda.json", scene=scene)
+    load_path(files / "panda.json")  # without a scene only the file itself is checked
+
+
+def test_scene_file_errors_are_one_line(files):
+    for name, pattern in (("bad.yaml", "not valid YAML"), ("binary.yaml", "UTF-8"), ("a_folder", "is a folder")):
+        with pytest.raises(InputError, match=pattern) as info:
+            load_scene(files / name)
+        assert "\n" not in str(info.value)
+
+
+def test_array_values_in_messages_are_one_line():
+    from teleresync import _checks
+
+    with pytest.raises(InputError) as info:
+        _checks.finite_array(np.full((50, 7), np.nan), "tcp_path", (None, 7))
+    assert "\n" not in str(info.value)
+
+
+def test_plot_path_and_log_dir_are_checked_before_work(files, tmp_path):
+    from teleresync.sim.experiment import check_experiment_args, run_experiment
+    from teleresync.sim.plot import check_plot_path
+
+    assert check_plot_path(tmp_path / "a.PNG").name == "a.PNG"
+    with pytest.raises(InputError, match="unsupported image format"):
+        check_plot_path(tmp_path / "a.bmp")
+    with pytest.raises(InputError, match="workers: got 0"):
+        check_experiment_args(trials=1, seed=0, workers=0)
+    planned = load_path(files / "path.json")
+    with pytest.raises(InputError, match="log_dir: .* not a folder"):
+        run_experiment("pick_place", planned, trials=1, workers=1, log_dir=files / "path.json")
+    with pytest.raises(InputError, match="planned for robot 'panda'"):
+        run_experiment("pick_place", load_path(files / "panda.json"), trials=1, workers=1)
