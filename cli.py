@@ -11,7 +11,6 @@ import sys
 from pathlib import Path
 from typing import Optional
 
-import click
 import typer
 from rich.console import Console
 
@@ -27,6 +26,11 @@ app = typer.Typer(
 )
 console = Console()
 err_console = Console(stderr=True)
+
+#: The usage-error class of the CLI framework. Typer >= 0.2x vendors click (``typer._click``) and
+#: no longer depends on it, so ``click.exceptions.UsageError`` would miss its errors (and ``click``
+#: may not be installed); ``typer.BadParameter`` derives from the right class in every version.
+_UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
 
 
 def _count(n: int, noun: str) -> str:
@@ -513,10 +517,12 @@ def main(argv: Optional[list[str]] = None) -> int:
     except TeleresyncError as exc:
         err_console.print(f"error: {exc}", highlight=False, markup=False, soft_wrap=True)
         return 2
-    except click.exceptions.UsageError as exc:
-        err_console.print(f"error: {exc.format_message()}", highlight=False, markup=False, soft_wrap=True)
+    except _UsageError as exc:
+        msg = exc.format_message()
+        if msg:  # empty for `teleresync` alone: the help is already printed
+            err_console.print(f"error: {msg}", highlight=False, markup=False, soft_wrap=True)
         return 2
-    except click.exceptions.Abort:
+    except typer.Abort:
         err_console.print("interrupted", highlight=False)
         return 130
     except KeyboardInterrupt:

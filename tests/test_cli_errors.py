@@ -130,3 +130,26 @@ def test_plot_path_and_log_dir_are_checked_before_work(files, tmp_path):
         run_experiment("pick_place", planned, trials=1, workers=1, log_dir=files / "path.json")
     with pytest.raises(InputError, match="planned for robot 'panda'"):
         run_experiment("pick_place", load_path(files / "panda.json"), trials=1, workers=1)
+
+
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["simulate", "--trials", "abc"], ["--trials"]),
+        (["plan", "--scene", "pick_place"], ["Missing option", "--out"]),
+        (["nosuchcmd"], ["No such command", "nosuchcmd"]),
+        (["resync", "--bogus"], ["No such option", "--bogus"]),
+    ],
+    ids=["bad-int", "missing-option", "unknown-command", "unknown-option"],
+)
+def test_usage_errors_are_one_line_status_2(capsys, argv, words):
+    # typer >= 0.2x vendors click: its UsageError is not click's, and click may be absent
+    rc, err = _run(argv, capsys)
+    assert rc == 2 and err.count("\n") == 1 and err.startswith("error: "), err
+    assert "Traceback" not in err and all(w in err for w in words), err
+
+
+def test_no_arguments_prints_help_and_no_error_line(capsys):
+    rc = main([])
+    cap = capsys.readouterr()
+    assert rc == 2 and "Usage" in cap.out and cap.err == ""
