@@ -308,3 +308,28 @@ def test_sim_trial_log_converts_to_the_same_workspaces(scene, run):
     np.testing.assert_allclose(back.T_w_vh[:, :3], run.T_w_vh[:, :3], atol=1e-5)  # the sim log rounds to 1e-6 m, times S_t
     np.testing.assert_allclose(back.p_w_vhip(), run.p_w_vhip(), atol=1e-5)
     assert back.n_resyncs() == run.n_resyncs()
+
+
+def test_sim_trial_log_bad_values_are_input_errors(scene, run):
+    """A sim trial log with reversed time, a bad camera event, scale or events list: InputError, one line."""
+    from teleresync.errors import InputError
+    from teleresync.sim.loop import TrialLog
+    from teleresync.viz.runlog import run_from_sim_log
+
+    n = len(run)
+    hip = np.hstack([run.p_h_hip, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))])
+    tcp = np.hstack([run.p_w_tcp, np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))])
+    tl = TrialLog(t=run.t, hip=hip, clutch=~run.coupled, coupled=run.coupled, tcp_cmd=tcp, tcp=run.p_w_tcp, q=run.q,
+                  force=run.force_h, hip_new=run.hip_new_h, deviation=np.zeros(n))
+    good = {"log": json.loads(json.dumps(tl.to_dict()))}
+    rev = json.loads(json.dumps(good))
+    rev["log"]["t"] = rev["log"]["t"][::-1]
+    no_t = json.loads(json.dumps(good))
+    no_t["log"]["events"] = [{"kind": "camera", "detail": "back"}]
+    not_list = json.loads(json.dumps(good))
+    not_list["log"]["events"] = 5
+    for doc, pattern in ((rev, "strictly increasing"), (no_t, r"events\[0\]\.t"), (not_list, "'events' must be a list"),
+                         ({**good, "translation_scale": "x"}, "translation_scale: expected a number")):
+        with pytest.raises(InputError, match=pattern) as info:
+            run_from_sim_log(doc, scene, where="trial.json")
+        assert "\n" not in str(info.value)

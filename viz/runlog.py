@@ -140,6 +140,17 @@ def _arr(ticks: dict, key: str, where: str, shape, n: Optional[int]) -> np.ndarr
     return a
 
 
+def _times(ticks: dict, where: str) -> np.ndarray:
+    """``ticks["t"]``: a non-empty, finite, strictly increasing array [s]."""
+    t = _arr(ticks, "t", where, (None,), None)
+    if len(t) < 1:
+        raise InputError(f"{where}: ticks.t is empty; a run needs at least one tick")
+    if len(t) > 1 and np.any(np.diff(t) <= 0):
+        k = int(np.argmax(np.diff(t) <= 0))
+        raise InputError(f"{where}: ticks.t must be strictly increasing, but t[{k + 1}] = {t[k + 1]} <= t[{k}] = {t[k]}")
+    return t
+
+
 def run_from_dict(d: object, where: str = "run.json") -> RunTrace:
     """Validate a ``run.json`` dictionary (InputError names the key) and build the :class:`RunTrace`."""
     if not isinstance(d, dict):
@@ -151,13 +162,8 @@ def run_from_dict(d: object, where: str = "run.json") -> RunTrace:
     ticks = d.get("ticks")
     if not isinstance(ticks, dict):
         raise InputError(f"{where}: key 'ticks' must be an object of per-tick arrays, got {type(ticks).__name__}")
-    t = _arr(ticks, "t", where, (None,), None)
+    t = _times(ticks, where)
     n = len(t)
-    if n < 1:
-        raise InputError(f"{where}: ticks.t is empty; a run needs at least one tick")
-    if n > 1 and np.any(np.diff(t) <= 0):
-        k = int(np.argmax(np.diff(t) <= 0))
-        raise InputError(f"{where}: ticks.t must be strictly increasing, but t[{k + 1}] = {t[k + 1]} <= t[{k}] = {t[k]}")
     q = _arr(ticks, "q", where, (None, None), n)
     coupled = ticks.get("coupled")
     if not isinstance(coupled, list) or len(coupled) != n or not all(isinstance(c, bool) for c in coupled):
@@ -203,7 +209,7 @@ def run_from_sim_log(d: dict, scene: Scene, where: str = "run.json", *, camera: 
     for key in ("t", "hip", "coupled", "q", "force", "hip_new", "tcp_cmd"):
         if key not in log_d:
             raise InputError(f"{where}: sim log is missing key {key!r}")
-    t = _arr(log_d, "t", where, (None,), None)
+    t = _times(log_d, where)
     n = len(t)
     hip = _arr(log_d, "hip", where, (None, 7), n)
     tcp = _arr(log_d, "tcp_cmd", where, (None, 7), n)
@@ -212,10 +218,19 @@ def run_from_sim_log(d: dict, scene: Scene, where: str = "run.json", *, camera: 
     coupled = log_d["coupled"]
     if not isinstance(coupled, list) or len(coupled) != n:
         raise InputError(f"{where}: coupled must be a list of {n} booleans")
-    s = float(translation_scale if translation_scale is not None else d.get("translation_scale", scene.translation_scale))
+    s = _checks.positive(translation_scale if translation_scale is not None else d.get("translation_scale", scene.translation_scale), f"{where}: translation_scale")
     cam = camera or d.get("camera") or scene.active_camera
     events = log_d.get("events", d.get("events", [])) or []
-    cam_changes = sorted((float(e["t"]), str(e.get("detail", ""))) for e in events if isinstance(e, dict) and e.get("kind") == "camera")
+    if not isinstance(events, list):
+        raise InputError(f"{where}: key 'events' must be a list, got {type(events).__name__}")
+    cam_changes = []
+    for k, e in enumerate(events):
+        if isinstance(e, dict) and e.get("kind") == "camera":
+            te = e.get("t")
+            if isinstance(te, bool) or not isinstance(te, (int, float)) or not np.isfinite(te):
+                raise InputError(f"{where}: events[{k}].t must be a finite time [s], got {te!r}")
+            cam_changes.append((float(te), str(e.get("detail", ""))))
+    cam_changes.sort()
     _checks.one_of(cam, "camera", scene.cameras)
     T_w_vh = np.zeros((n, 7))
     last = None
