@@ -224,6 +224,7 @@ def simulate_cmd(
 
     loop_options = LoopOptions(aid_margin=aid_margin)
     sc = load_scene(scene)
+    second = load_scene(second_scene) if sensitivity and second_scene is not None else None  # fail before the trials
     if path is not None:
         planned = load_path(path, scene=sc)
     else:
@@ -266,7 +267,7 @@ def simulate_cmd(
         second_path = None
         if other is not None:
             with console.status(f"planning {other} (seed {seed})..."):
-                second_path = plan_task(load_scene(other), seed=seed)
+                second_path = plan_task(second if second is not None else load_scene(other), seed=seed)
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), console=console, transient=True) as bar:
             job = bar.add_task("sensitivity", total=1)
             rows = run_sensitivity(

@@ -61,6 +61,8 @@ CASES = [
     ("simulate-plot-is-folder", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--plot", "{d}/a_folder"], ["--plot", "is a folder"]),
     ("simulate-plot-format", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--plot", "{d}/x.foo"], ["--plot", ".foo", ".png"]),
     ("simulate-logs-is-file", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--logs", "{d}/path.json"], ["--logs", "not a folder"]),
+    ("simulate-unknown-second-scene", ["simulate", "--path", "{d}/path.json", "--trials", "1", "--workers", "1", "--sensitivity",
+                                       "--second-scene", "nosuch"], ["nosuch", "shelf_reach"]),
     ("view-html-is-folder", ["view", "--path", "{d}/path.json", "--html", "{d}/a_folder"], ["--html", "is a folder"]),
     ("figures-out-is-file", ["figures", "--path", "{d}/path.json", "--out", "{d}/path.json"], ["--out", "not a folder"]),
     ("demo-bad-seed", ["demo", "--out", "{d}/demo1", "--seed", "-1", "--trials", "1"], ["seed", "-1"]),
