@@ -145,6 +145,8 @@ def resync_cmd(
             cand = [float(x) for x in scales.split(",") if x.strip()]
         except ValueError as exc:
             raise InputError(f"--scales: expected comma-separated numbers, got {scales!r}") from exc
+        if not cand:
+            raise InputError(f"--scales: expected at least one number, e.g. 1,2,4; got {scales!r}")
     if path is not None:
         planned = load_path(path, scene=sc)
     else:

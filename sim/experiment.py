@@ -35,7 +35,7 @@ from teleresync.scenes import device_preset, device_presets, load_scene
 from teleresync.scenes.model import DeviceSpec, Scene
 from teleresync._io import check_output_folder, write_text_atomic
 from teleresync.planner.tcp_path import check_path_for_scene
-from teleresync.sim.loop import LoopOptions, SimContext, run_trial
+from teleresync.sim.loop import LoopOptions, SimContext, check_aid_margin, run_trial
 from teleresync.sim.operator import STRATEGIES, UNAIDED, OperatorRanges, SimulatedOperator
 from teleresync.sim.task import SimTask
 
@@ -357,6 +357,7 @@ def run_experiment(
     task = path if isinstance(path, SimTask) else SimTask.from_path(ref, path)
     ctx_kwargs = _context_kwargs(dev, translation_scale, camera)
     parent_ctx = SimContext(sc, task, **ctx_kwargs)
+    check_aid_margin(options, parent_ctx.device)
     lower = parent_ctx.lower_bound()
     conditions = ("aided",) + strategies
     ldir = None

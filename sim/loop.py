@@ -251,6 +251,17 @@ class TrialResult:
 _NOT_METRICS = ("log", "ticks_record", "session_history", "session_events")
 
 
+def check_aid_margin(options: "LoopOptions", device: DeviceSpec) -> None:
+    """``options.aid_margin`` must leave at least 10% of the device box on every axis (InputError)."""
+    ext = np.asarray(device.box_hi, dtype=float) - np.asarray(device.box_lo, dtype=float)
+    limit = 0.45 * float(ext.min())
+    if options.aid_margin > limit:
+        raise InputError(
+            f"aid_margin: got {options.aid_margin:g} m; allowed: 0 to {limit:.4g} m for device {device.name} "
+            f"(its smallest side is {ext.min():.4g} m and at least 10% of it must remain)"
+        )
+
+
 def make_guide(device: DeviceSpec, options: LoopOptions = LoopOptions()) -> Guide:
     """The device's guide (:meth:`Guide.from_device`) with a rate limit that a moving hand cannot hit.
 
@@ -314,8 +325,8 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
     pp = ctx.prepared()
     box_lo_vh, box_hi_vh = ctx.box_vh
     if o.aid_margin > 0.0:
-        shrink = np.minimum(o.aid_margin * S_t, 0.45 * (box_hi_vh - box_lo_vh))
-        box_lo_vh, box_hi_vh = box_lo_vh + shrink, box_hi_vh - shrink
+        check_aid_margin(o, ctx.device)
+        box_lo_vh, box_hi_vh = box_lo_vh + o.aid_margin * S_t, box_hi_vh - o.aid_margin * S_t
     world = ctx.world
     goal = task.points_w[-1]
     q_lo, q_hi = np.asarray(scene.robot.q_lo, dtype=float), np.asarray(scene.robot.q_hi, dtype=float)

@@ -12,14 +12,11 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("teleresync.scenes")
-pytest.importorskip("teleresync.planner")
-
-from teleresync._io import check_output_file, check_output_folder, write_text_atomic  # noqa: E402
-from teleresync.cli import main  # noqa: E402
-from teleresync.errors import InputError  # noqa: E402
-from teleresync.planner import load_path, plan_task  # noqa: E402
-from teleresync.scenes import load_scene  # noqa: E402
+from teleresync._io import check_output_file, check_output_folder, write_text_atomic
+from teleresync.cli import main
+from teleresync.errors import InputError
+from teleresync.planner import load_path, plan_task
+from teleresync.scenes import load_scene
 
 
 @pytest.fixture(scope="module")
@@ -155,3 +152,16 @@ def test_no_arguments_prints_help_and_no_error_line(capsys):
     rc = main([])
     cap = capsys.readouterr()
     assert rc == 2 and "Usage" in cap.out and cap.err == ""
+
+
+def test_aid_margin_larger_than_the_device_box_is_refused(tmp_path, capsys):
+    """A margin that would leave (almost) no workspace is an error, not silently capped."""
+    rc = main(["simulate", "--scene", "pick_place", "--trials", "1", "--aid-margin", "10"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "aid_margin" in err[0] and "allowed" in err[0]
+
+
+def test_empty_scales_list_is_refused(capsys):
+    rc = main(["resync", "--scene", "pick_place", "--scales", ","])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2 and len(err) == 1 and "--scales" in err[0]

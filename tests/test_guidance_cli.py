@@ -7,13 +7,10 @@ import json
 import numpy as np
 import pytest
 
-pytest.importorskip("teleresync.scenes")
-pytest.importorskip("teleresync.planner")
-
-from teleresync.cli import main  # noqa: E402
-from teleresync.guidance import cover_path  # noqa: E402
-from teleresync.planner import load_path, plan_task  # noqa: E402
-from teleresync.scenes import load_scene  # noqa: E402
+from teleresync.cli import main
+from teleresync.guidance import cover_path
+from teleresync.planner import load_path, plan_task
+from teleresync.scenes import load_scene
 
 
 @pytest.fixture(scope="module")
