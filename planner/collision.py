@@ -278,6 +278,13 @@ class FclWorld(CollisionWorld):
         self._mesh_cache: dict[tuple, object] = {}
         self.robot_geoms = [self._fcl_robot_geometry(g) for g in gm.geometryObjects]
         self.robot_objects = [fcl.CollisionObject(g, fcl.Transform()) for g in self.robot_geoms]
+        # Geometry fixed to the universe (the base) never moves, so ``_update`` skips it; place it
+        # once here, or self-collision pairs with the base would be checked at the identity pose.
+        pin.updateGeometryPlacements(self.model, self.data, gm, self.geom_data, pin.neutral(self.model))
+        for i, g in enumerate(gm.geometryObjects):
+            if g.parentJoint == 0:
+                M = self.geom_data.oMg[i]
+                self.robot_objects[i].setTransform(fcl.Transform(np.array(M.rotation), np.array(M.translation)))
         self.obstacle_geoms = [self._fcl_obstacle_geometry(o) for o in self.obstacles]
         self.obstacle_objects = [
             fcl.CollisionObject(g, self._tf(o.T_w_obj)) for g, o in zip(self.obstacle_geoms, self.obstacles)

@@ -126,3 +126,17 @@ def test_mesh_obstacle_through_trimesh(ur10, tmp_path):
         world = make_collision_world(ur10, obs, backend=backend)
         assert world.in_collision(np.zeros(6))
         assert not world.in_collision(np.array([np.pi, -np.pi / 2, 0.0, -np.pi / 2, 0.0, 0.0]))
+
+
+def test_backends_agree_with_a_moved_base():
+    """The fcl backend places the static base geometry at the base pose (its self pairs were checked at identity)."""
+    T_w_base = pin.SE3(pin.exp3(np.array([0.0, 0.0, 1.0])), np.array([1.0, 2.0, 0.5]))
+    robot = load_robot("ur10", T_w_base=T_w_base, acm_samples=200)
+    coal_world = make_collision_world(robot, (), backend="coal")
+    fcl_world = make_collision_world(robot, (), backend="fcl")
+    rng = np.random.default_rng(0)
+    Q = rng.uniform(np.maximum(robot.q_lo, -np.pi), np.minimum(robot.q_hi, np.pi), size=(3000, robot.model.nq))
+    a = np.array([coal_world.in_collision(q) for q in Q])
+    b = np.array([fcl_world.in_collision(q) for q in Q])
+    assert a.any()  # some self-collisions with the base, or the check means nothing
+    assert np.array_equal(a, b), f"{int((a != b).sum())} disagreements"
