@@ -354,6 +354,7 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
     L_t, L_hip, L_cl, L_cp, L_cmd, L_tcp, L_q, L_f, L_hn, L_dev = ([] for _ in range(10))
     rec = {"tcp_cmd": [], "q": [], "clutch": [], "coupled": [], "force": []} if o.record_ticks else None
     hip_new = None
+    view_sync = None
     completed = False
     t = 0.0
     k = 0
@@ -389,8 +390,19 @@ def run_trial(ctx: SimContext, device, *, aided: bool, options: LoopOptions = Lo
                 else:
                     guide.release()
             was_coupled = coupled
+        elif coupled and session.sync is not view_sync:
+            # a re-sync while coupled (fault recovery, camera or scale change): new T_w_vh, same coupling
+            sync = session.sync
+            view.T_w_vh = sync.T_w_vh
+            view.R_vhip_tcp = sync.T_vhip_tcp.rotation
+            if o.path_guidance:
+                guide.follow_path(pp, sync.T_w_vh.rotation, S_t)
+        view_sync = session.sync
         T_h_hip = sample.T_h_hip
-        p_h = T_h_hip.translation if isinstance(T_h_hip, pin.SE3) else np.asarray(T_h_hip, dtype=float)[:3, 3]
+        if fault:  # the guide sees the fault too (zero force, velocity estimate restarts, ramps back)
+            p_h = np.full(3, np.nan)
+        else:
+            p_h = T_h_hip.translation if isinstance(T_h_hip, pin.SE3) else np.asarray(T_h_hip, dtype=float)[:3, 3]
         if guide.on or guide.gain > 0.0 or force is not zero:
             force = guide.update(p_h, p_w_tcp=T_cmd.translation)
             fn = float(np.sqrt(force @ force))

@@ -257,3 +257,61 @@ def test_cli_simulate_bad_input_exits_2(capsys):
     err = capsys.readouterr().err
     assert "sideways" in err and "opposite" in err and "Traceback" not in err
     assert main(["simulate", "--trials", "1", "--json", "/nonexistent/dir/x.json"]) == 2
+
+
+class _BadRotation(_Faulty):
+    """Returns samples with a finite position but a non-rotation (scaled) matrix on ticks [a, b)."""
+
+    def read(self, t):
+        s = self.dev.read(t)
+        if self.a <= round(t * 1000) < self.b:
+            M = s.T_h_hip.homogeneous.copy()
+            M[:3, :3] *= 2.0
+            return DeviceSample(M, s.clutch)
+        return s
+
+
+def test_non_rotation_fault_does_not_step_the_force_when_it_ends(world):
+    # The session rejects the sample (a fault) but its position is finite: the guide must treat
+    # it as a fault too, or its internal force keeps tracking and the force steps back afterwards.
+    ctx = world["seg"]
+    a, b = 300, 350  # decoupled, the aid guiding the hand
+    r = run_trial(ctx, _BadRotation(_operator(ctx, "aided", 5), a, b), aided=True, options=REC)
+    f = r.ticks_record["force"]
+    assert np.all(f[a:b] == 0.0) and r.n_faults == b - a
+    from teleresync.sim.loop import make_guide
+
+    step = make_guide(ctx.device, REC).step_limit
+    assert np.all(np.linalg.norm(np.diff(f[b - 1 :], axis=0), axis=1) <= step + 1e-12)
+
+
+class _Watcher(_Faulty):
+    """A faulty device that also records the T_w_vh the loop shows the operator at each tick."""
+
+    def __init__(self, dev, a, b):
+        super().__init__(dev, a, b)
+        self.views = {}
+
+        def observe(view):
+            self.views[round(view.t * 1000)] = None if view.T_w_vh is None else view.T_w_vh.copy()
+            dev.observe(view)
+
+        self.observe = observe
+
+
+def test_view_follows_a_fault_recovery_resync(world):
+    # After a fault while coupled the session re-synchronizes (new T_w_vh) without a couple
+    # event; the operator view must show the new avatar frame, not the one of the last coupling.
+    ctx = world["seg"]
+    probe = run_trial(ctx, _operator(ctx, "aided", 5), aided=True, options=REC)
+    coupled = probe.ticks_record["coupled"]
+    a = int(np.flatnonzero(coupled[1000:])[0]) + 1000 + 200
+    assert coupled[a : a + 100].all()
+    dev = _Watcher(_operator(ctx, "aided", 5), a, a + 50)
+    r = run_trial(ctx, dev, aided=True, options=REC)
+    rec = [s for s in r.session_history if s.reason == "fault-recovery"]
+    assert rec
+    for s in rec:
+        k = round(s.t * 1000) + 1
+        shown = dev.views[k]
+        assert shown is not None and np.allclose(shown.homogeneous, s.T_w_vh.homogeneous, atol=0, rtol=0)
