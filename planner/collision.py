@@ -311,7 +311,7 @@ class FclWorld(CollisionWorld):
     def _bvh(self, vertices: np.ndarray, faces: np.ndarray):
         fcl = self._fcl
         m = fcl.BVHModel()
-        m.beginModel(len(vertices), len(faces))
+        m.beginModel(len(faces), len(vertices))  # (num_tris, num_vertices)
         m.addSubModel(vertices, faces)
         m.endModel()
         return m

@@ -13,7 +13,6 @@ from typing import Optional
 import numpy as np
 
 from teleresync import _checks
-from teleresync.errors import InputError
 from teleresync.guidance import cover_path
 from teleresync.planner.tcp_path import PlannedPath, check_path_for_scene
 from teleresync.scenes.model import Scene
