@@ -112,9 +112,21 @@ class Guide:
         return cls(opts, device_max_force=device.max_force)
 
     # -- switching
+    def _wake(self) -> None:
+        """Switching on from idle: restart the velocity estimate.
+
+        An idle guide (off, faded out) is typically no longer updated, so its last sample may be
+        seconds old; differencing the next sample against it would read the whole hand motion
+        since then as one tick's velocity and render it as a damping force.
+        """
+        if not self.on and self.gain == 0.0:
+            self._p_prev = None
+            self._v = np.zeros(3)
+
     def engage(self, p_h_target: np.ndarray) -> None:
         """Switch on the spring towards HIP_new, (3,) in ``h`` [m]; the force ramps in over ``rise_time``."""
         self.set_target(p_h_target)
+        self._wake()
         self.mode = "target"
         self.on = True
 
@@ -127,6 +139,7 @@ class Guide:
         self._path = path if isinstance(path, PreparedPath) else PreparedPath(path, np.eye(3))
         self._R_vh_w = _checks.rotation(R_w_vh, "R_w_vh").T.copy()
         self._scale = _checks.positive(translation_scale, "translation_scale")
+        self._wake()
         self.mode = "path"
         self.on = True
 

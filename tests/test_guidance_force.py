@@ -236,3 +236,29 @@ def test_rate_limit_follows_a_moving_hand():
     for k in range(1, 21):
         f = lagging.update(np.array([k * 0.3e-3, 0.0, 0.0]), v_h_hip=np.zeros(3))
     assert np.linalg.norm(f) < 0.5 * 800.0 * 20 * 0.3e-3  # 20 N/s cannot follow 240 N/s
+
+
+def test_engaging_after_idle_does_not_read_the_idle_motion_as_velocity():
+    # The loop stops updating a guide once it has faded out; the hand then moves (coupled) for
+    # seconds. Re-engaging must not difference the new sample against the one from before the
+    # idle period (0.1 m in one "tick" = 100 m/s, a damping force at the bound).
+    opts = GuideOptions(stiffness=0.0, damping=5.0, max_force=3.0, max_step=10.0, rise_time=0.001, fall_time=0.001)
+    g = Guide(opts)
+    g.engage(np.zeros(3))
+    g.update(np.zeros(3))
+    g.release()
+    while g.gain > 0.0 or np.any(g.force):
+        g.update(np.zeros(3))
+    # idle: not updated while the hand moves 0.1 m; then engaged again with the hand at rest
+    g.engage(np.array([0.1, 0.0, 0.0]))
+    f = [g.update(np.array([0.1, 0.0, 0.0])) for _ in range(3)]
+    np.testing.assert_allclose(f, np.zeros((3, 3)), atol=1e-12)
+    # path mode too
+    g.release()
+    while g.gain > 0.0 or np.any(g.force):
+        g.update(np.array([0.1, 0.0, 0.0]))
+    g.follow_path(np.array([[0.2, 0.0, 0.0], [0.3, 0.0, 0.0]]), np.eye(3), 1.0)
+    opts_path = g.options
+    assert opts_path.stiffness == 0.0
+    f = g.update(np.array([0.2, 0.0, 0.0]), p_w_tcp=np.array([0.2, 0.0, 0.0]))
+    np.testing.assert_allclose(f, [opts.tangent_force * g.gain, 0.0, 0.0], atol=1e-12)
