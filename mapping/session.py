@@ -208,8 +208,9 @@ class TeleopSession:
 
     @property
     def n_resyncs(self) -> int:
-        """Re-synchronizations so far: every synchronization after the first coupling."""
-        return max(0, len(self.history) - 1)
+        """Re-synchronizations so far: every synchronization after the first coupling (re-coupling
+        after a clutch, camera and scale changes), not counting automatic fault recoveries."""
+        return max(0, sum(1 for e in self.history if e.reason != "fault-recovery") - 1)
 
     # ------------------------------------------------------------------ helpers
     def _now(self, t: Optional[float]) -> float:

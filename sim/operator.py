@@ -285,6 +285,7 @@ class SimulatedOperator:
         self._early = bool(self.rng.random() < self.params.early_recouple_probability)
         self.clutch = True
         self._R_target = np.eye(3)
+        self._f_lp = np.zeros(3)  # the felt-force memory starts anew with each placement
 
     def _enter_follow(self, t: float) -> None:
         self._phase = "follow"

@@ -278,3 +278,15 @@ def test_unknown_camera_lists_the_known_ones():
         s.set_camera("top")
     with pytest.raises(InputError, match="translation_scale"):
         s.set_scales(translation_scale=-2)
+
+
+def test_fault_recovery_is_not_counted_as_a_resync():
+    cam = Camera("a", eye=[3, 0, 1], target=[0, 0, 1])
+    s = TeleopSession(pin.SE3(np.eye(3), np.array([0.5, 0, 0.5])), [cam], "a")
+    s.tick(pin.SE3.Identity())
+    s.tick(np.full((4, 4), np.nan))
+    s.tick(pin.SE3.Identity())
+    assert [e.reason for e in s.history] == ["couple", "fault-recovery"] and s.n_resyncs == 0
+    s.tick(pin.SE3.Identity(), clutch=True)
+    s.tick(pin.SE3.Identity())
+    assert s.n_resyncs == 1

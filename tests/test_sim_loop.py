@@ -315,3 +315,13 @@ def test_view_follows_a_fault_recovery_resync(world):
         k = round(s.t * 1000) + 1
         shown = dev.views[k]
         assert shown is not None and np.allclose(shown.homogeneous, s.T_w_vh.homogeneous, atol=0, rtol=0)
+
+
+def test_each_placement_starts_with_no_felt_force_memory(world):
+    """The operator's low-passed felt force is reset when a placement starts (it must not carry
+    the end of the previous placement through a whole coupled stroke)."""
+    ctx = SimContext(world["scene"], world["seg"].task)
+    op = _operator(ctx, "aided", 3)
+    op._f_lp = np.array([2.0, -1.0, 0.5])
+    op._enter_place(1.0)
+    np.testing.assert_array_equal(op._f_lp, np.zeros(3))
