@@ -16,6 +16,7 @@ make the robot jump).
 from __future__ import annotations
 
 import logging
+import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Literal, Optional, Union
@@ -216,7 +217,7 @@ class TeleopSession:
     def _now(self, t: Optional[float]) -> float:
         if t is not None:
             t = float(t)
-            if not np.isfinite(t):
+            if not math.isfinite(t):  # plain float: this runs every tick
                 raise InputError(f"t: session time must be finite, got {t!r}")
             self._t = t
         return self._t
